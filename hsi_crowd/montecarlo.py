@@ -13,7 +13,7 @@ takes any *pool*:
 
 A task is a batch of consecutive realization indices covering whole chunks of the zarr
 store. Its results come back to this process, the single writer, which writes them with
-:func:`hsi_crowd.storage.write_batch` as soon as they arrive. A realization's values depend
+:class:`hsi_crowd.storage.BatchWriter` as soon as they arrive. A realization's values depend
 only on ``(study, index)``, so the store is bitwise the same whatever the batch size, the
 number of workers, the order of completion or how often the study was interrupted and resumed.
 
@@ -383,9 +383,11 @@ def run_study(
     bar = _Progress(progress, int(done.sum()), n, desc=str(study.name))
     t0 = time.perf_counter()
 
+    writer = storage.BatchWriter(path)
+
     def on_result(result):
         start, stop, arrays, seconds = result
-        storage.write_batch(path, start, arrays)
+        writer.write(start, arrays)
         log.debug("realizations %d..%d written (task took %.3f s)", start, stop - 1, seconds)
         bar.update(int(np.count_nonzero(~done[start:stop])))
 

@@ -41,6 +41,7 @@ __all__ = [
     "BOOKKEEPING",
     "create_store",
     "check_store",
+    "BatchWriter",
     "write_batch",
     "open_store",
     "completed",
@@ -249,50 +250,68 @@ def check_store(path, study, schema: dict) -> None:
             )
 
 
-def write_batch(path, start: int, results: dict) -> None:
-    """Write the results of realizations ``start .. start + m - 1`` and mark them done.
+class BatchWriter:
+    """The single writer of a study: the store's arrays opened once, then, for every batch,
+    one region write per variable and the ``done`` flags last.
 
-    ``results`` maps every data variable of the store except ``done`` to an array whose
-    leading axis has length ``m``. The region must cover whole chunks (the last chunk may be
-    short). The results are written first and ``done`` afterwards, so an interruption between
-    the two leaves the batch to be recomputed, never marked done without its values.
+    Opening the group and its arrays costs about as much as writing them, so
+    :func:`hsi_crowd.montecarlo.run_study` keeps one writer for the whole run; the
+    writes are straight zarr region writes (the variables carry no encoding to apply:
+    raw floats with NaN fill, integers, booleans), several times cheaper than xarray's
+    ``to_zarr(region=...)``. This matters because the writing process shares the
+    cores with the workers.
     """
-    path = os.fspath(path)
-    g = _group(path)
-    done = g["done"]
-    n, chunk = done.shape[0], done.chunks[0]
-    # derived variables added after the study (e.g. the comfort class written by
-    # assessment) carry a "derived" attribute and are not part of a batch
-    expected = {name for name, arr in g.arrays()
-                if not arr.attrs.get("derived", False)} - {"done", REALIZATION, STATION}
-    if set(results) != expected:
-        raise ValueError(
-            f"write_batch: results have {sorted(results)}, the store needs {sorted(expected)}"
-        )
-    lengths = {np.shape(v)[0] for v in results.values()}
-    if len(lengths) != 1:
-        raise ValueError(f"write_batch: results of unequal lengths {sorted(lengths)}")
-    m = lengths.pop()
-    stop = start + m
-    if start < 0 or stop > n or m == 0:
-        raise ValueError(f"write_batch: region {start}..{stop} outside 0..{n}")
-    if start % chunk or (stop % chunk and stop != n):
-        raise ValueError(f"write_batch: region {start}..{stop} is not aligned to chunks of {chunk}")
-    data_vars = {}
-    for name, value in results.items():
-        arr = g[name]
-        value = np.asarray(value)
-        if not np.can_cast(value.dtype, arr.dtype, casting="same_kind"):
-            raise ValueError(f"write_batch: {name!r} is {value.dtype}, the store holds {arr.dtype}")
-        dims = _dims(arr)
-        if value.shape != (m,) + tuple(arr.shape[1:]):
-            raise ValueError(f"write_batch: {name!r} has shape {value.shape}, expected {(m,) + tuple(arr.shape[1:])}")
-        data_vars[name] = (dims, value.astype(arr.dtype, copy=False))
-    region = {REALIZATION: slice(start, stop)}
-    xr.Dataset(data_vars).to_zarr(path, region=region, mode="r+", consolidated=False)
-    xr.Dataset({"done": ((REALIZATION,), np.ones(m, dtype=bool))}).to_zarr(
-        path, region=region, mode="r+", consolidated=False
-    )
+
+    def __init__(self, path):
+        self.path = os.fspath(path)
+        arrays = dict(_group(self.path, mode="r+").arrays())
+        self.done = arrays["done"]
+        self.n, self.chunk = self.done.shape[0], self.done.chunks[0]
+        # derived variables added after the study (e.g. the comfort class written by
+        # assessment) carry a "derived" attribute and are not part of a batch
+        self.arrays = {name: arr for name, arr in arrays.items()
+                       if not arr.attrs.get("derived", False) and name not in ("done", REALIZATION, STATION)}
+
+    def write(self, start: int, results: dict) -> None:
+        """Write the results of realizations ``start .. start + m - 1`` and mark them done.
+
+        ``results`` maps every data variable of the store except ``done`` to an array
+        whose leading axis has length ``m``. The region must cover whole chunks (the last
+        chunk may be short). The results are written first and ``done`` afterwards, so an
+        interruption between the two leaves the batch to be recomputed, never marked done
+        without its values.
+        """
+        if set(results) != set(self.arrays):
+            raise ValueError(
+                f"write_batch: results have {sorted(results)}, the store needs {sorted(self.arrays)}"
+            )
+        lengths = {np.shape(v)[0] for v in results.values()}
+        if len(lengths) != 1:
+            raise ValueError(f"write_batch: results of unequal lengths {sorted(lengths)}")
+        m = lengths.pop()
+        stop = start + m
+        if start < 0 or stop > self.n or m == 0:
+            raise ValueError(f"write_batch: region {start}..{stop} outside 0..{self.n}")
+        if start % self.chunk or (stop % self.chunk and stop != self.n):
+            raise ValueError(f"write_batch: region {start}..{stop} is not aligned to chunks of {self.chunk}")
+        values = []
+        for name, value in results.items():
+            arr = self.arrays[name]
+            value = np.asarray(value)
+            if not np.can_cast(value.dtype, arr.dtype, casting="same_kind"):
+                raise ValueError(f"write_batch: {name!r} is {value.dtype}, the store holds {arr.dtype}")
+            if value.shape != (m,) + tuple(arr.shape[1:]):
+                raise ValueError(
+                    f"write_batch: {name!r} has shape {value.shape}, expected {(m,) + tuple(arr.shape[1:])}")
+            values.append((arr, value.astype(arr.dtype, copy=False)))
+        for arr, value in values:
+            arr[start:stop] = value
+        self.done[start:stop] = np.ones(m, dtype=bool)
+
+
+def write_batch(path, start: int, results: dict) -> None:
+    """Write one batch of results (see :meth:`BatchWriter.write`); opens the store each call."""
+    BatchWriter(path).write(start, results)
 
 
 def completed(path) -> np.ndarray:
