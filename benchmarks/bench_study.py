@@ -7,7 +7,11 @@ is the bar. Prints the speed-ups, the efficiency against the limit and the Dask 
 storage overhead; then (``--full``) the wall time of the 1000-realization Sétra class III
 study (120 s window), or its estimate from the measured rate.
 
-    python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--full]
+    python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--rounds 2] [--full]
+
+The host's speed drifts (other tenants), so the configurations (1 plain process, 2 plain
+processes, 1 and 2 Dask workers) are run in ``--rounds`` rounds in rotated order and the
+fastest time of each is used.
 """
 import argparse
 import os
@@ -63,6 +67,7 @@ def main():
     ap.add_argument("--realizations", type=int, default=200)
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--full", action="store_true", help="also run the 1000-realization Setra III study")
+    ap.add_argument("--rounds", type=int, default=2, help="rounds of the four configurations (best counts)")
     a = ap.parse_args()
     from distributed import Client
 
@@ -78,23 +83,43 @@ def main():
     st = load_study(path)
     print(f"nproc {os.cpu_count()}, load {os.getloadavg()[0]:.2f}; {n} realizations, {a.duration:g} s window")
     warm_numba_cache(run_realization, st)
-    _, (p1,) = plain(path, [(0, n)])
-    w2, (pa, pb) = plain(path, [(0, n // 2), (n // 2, n)])
-    p2 = max(pa, pb)
-    limit = p1 / p2
-    print(f"plain 1 process: {p1:.1f} s; 2 processes: {p2:.1f} s (slower of the two) -> hardware limit {limit:.2f}x")
-    res = {}
-    for workers in (1, 2):
-        store = os.path.join(tmp, f"w{workers}.zarr")
+
+    def dask_run(workers, tag):
+        store = os.path.join(tmp, f"w{workers}-{tag}.zarr")
         with make_local_cluster(workers) as cluster, Client(cluster) as client:
             client.run(lambda: run_realization(st, 0))  # workers load the caches before timing
             t0 = time.perf_counter()
             run_study(st, run_realization, SCHEMA, client=client, store=store)
-            res[workers] = time.perf_counter() - t0
+            return time.perf_counter() - t0
+
+    # The host's speed drifts by up to ~1.6x over minutes (shared machine), so the four
+    # configurations are run in rounds, in a rotated order, and the fastest of each counts.
+    configs = {
+        "plain1": lambda r: plain(path, [(0, n)])[1][0],
+        "plain2": lambda r: max(plain(path, [(0, n // 2), (n // 2, n)])[1]),
+        "dask1": lambda r: dask_run(1, r),
+        "dask2": lambda r: dask_run(2, r),
+    }
+    names = list(configs)
+    best = {k: float("inf") for k in names}
+    for r in range(a.rounds):
+        order = names[r % len(names):] + names[:r % len(names)]
+        times = {}
+        for k in order:
+            times[k] = configs[k](r)
+            best[k] = min(best[k], times[k])
+        print(f"round {r + 1}: " + ", ".join(f"{k} {times[k]:.1f} s" for k in names), flush=True)
+    p1, p2 = best["plain1"], best["plain2"]
+    res = {1: best["dask1"], 2: best["dask2"]}
+    limit = p1 / p2
+    print(f"best of {a.rounds} rounds: plain 1 process {p1:.1f} s; 2 processes {p2:.1f} s (slower of the two) "
+          f"-> hardware limit {limit:.2f}x")
+    for workers in (1, 2):
         print(f"dask {workers} worker(s): {res[workers]:.1f} s")
     speedup = res[1] / res[2]
     print(f"speed-up 2 vs 1 workers: {speedup:.2f}x; against the limit: {speedup / limit:.1%}")
     print(f"dask + storage overhead on 2 workers vs 2 plain processes: {(res[2] - p2) / res[2]:.1%} of the time")
+    print(f"dask + storage overhead on 1 worker vs 1 plain process: {(res[1] - p1) / res[1]:.1%} of the time")
     rate = n / res[2]
     if a.full:
         st3 = load_study(os.path.join(os.path.dirname(__file__), "..", "pipelines", "study_setra_III.toml"))

@@ -62,6 +62,8 @@ TASKS_PER_WORKER = 3
 #: With automatic batch sizes, at least this many tasks per worker (load balance, and
 #: little work lost to an interruption).
 MIN_TASKS_PER_WORKER = 4
+#: A timing call of auto_batch_size longer than this [s] may have compiled: time again.
+_RETIME_SECONDS = 5.0
 
 
 # --------------------------------------------------------------------------------------
@@ -159,12 +161,17 @@ def warm_numba_cache(fn, study, index: int = 0) -> float:
 def auto_batch_size(fn, study, n_workers: int = 1, target_seconds: float = TARGET_TASK_SECONDS) -> int:
     """Realizations per task for about ``target_seconds`` of work, from timing ``fn``.
 
-    Times two realizations in this process (the faster counts, so that a first call which
-    compiles does not mislead) and keeps at least ``MIN_TASKS_PER_WORKER`` tasks per worker.
+    Times one realization in this process (the workers wait meanwhile, so only one; a
+    second one when the first took over ``_RETIME_SECONDS``, which is what a first call
+    that compiles the kernels takes) and keeps at least ``MIN_TASKS_PER_WORKER`` tasks
+    per worker. The count is rounded to the nearest (not down), so that a realization of
+    0.6 s gives tasks of 2 (1.2 s), not 1.
     """
     n = int(study.n_realizations)
-    seconds = min(_time_call(fn, study, 0), _time_call(fn, study, min(1, n - 1)))
-    by_time = max(1, int(target_seconds / max(seconds, 1e-9)))
+    seconds = _time_call(fn, study, 0)
+    if seconds > _RETIME_SECONDS and n > 1:
+        seconds = min(seconds, _time_call(fn, study, 1))
+    by_time = max(1, int(round(target_seconds / max(seconds, 1e-9))))
     by_balance = max(1, n // (MIN_TASKS_PER_WORKER * max(1, n_workers)))
     size = min(by_time, by_balance, n)
     log.info("one realization takes %.4f s: %d realizations per task", seconds, size)
