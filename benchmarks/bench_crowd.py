@@ -14,6 +14,8 @@ import time
 
 import numpy as np
 
+import host_probe
+
 from hsi_crowd.arrivals import ExplicitArrivals, PoissonArrivals
 from hsi_crowd.bridge import paper_bridge
 from hsi_crowd.crowd_sim import draw_crowd, simulate_crowd
@@ -41,15 +43,17 @@ def main():
     a = ap.parse_args()
     solver = SolverSettings(dt=1e-3)
     print(f"nproc {os.cpu_count()}, load {os.getloadavg()[0]:.2f}")
+    probe = host_probe.scalar_flops()
+    print(host_probe.describe(probe))
     throughput(2, 3, solver)  # compile / load caches
     ns = (1, 10, 100) if a.quick else (1, 10, 100, 1000)
-    print("walkers modes  ped-steps/s   ped-steps   wall[s]  events")
+    print("walkers modes  ped-steps/s   ped-steps   wall[s]  events  of-limit")
     for n in ns:
         r, s, w, e = throughput(n, 3, solver, repeat=2 if n <= 100 else 1)
-        print(f"{n:7d} {3:5d}  {r:11.3g}  {s:10d}  {w:7.2f}  {e:7d}")
+        print(f"{n:7d} {3:5d}  {r:11.3g}  {s:10d}  {w:7.2f}  {e:7d}  {host_probe.fraction(r, probe):8.1%}")
     for m in (1, 5, 10):
         r, s, w, e = throughput(100, m, solver)
-        print(f"{100:7d} {m:5d}  {r:11.3g}  {s:10d}  {w:7.2f}  {e:7d}")
+        print(f"{100:7d} {m:5d}  {r:11.3g}  {s:10d}  {w:7.2f}  {e:7d}  {host_probe.fraction(r, probe):8.1%}")
     arr = PoissonArrivals.from_density(0.5, 2.0, 1.3)
     t0 = time.perf_counter()
     ds = simulate_crowd(paper_bridge(3), LITERATURE_POPULATION, arr, 120.0, solver, seed=1, time_series=False)
@@ -57,6 +61,7 @@ def main():
     print(f"Setra III, 120 s window, paper bridge, 3 modes, dt 1 ms: {int(ds['n_pedestrians'])} walkers, "
           f"{int(ds['pedestrian_steps'])} ped-steps, {w:.2f} s wall "
           f"({int(ds['pedestrian_steps']) / w:.3g} ped-steps/s, gaits included)")
+    print(host_probe.describe(host_probe.scalar_flops()) + " (at the end)")
 
 
 if __name__ == "__main__":

@@ -20,7 +20,9 @@ identical.
 
 ``speed`` measures pedestrian-steps per second of ``run`` alone (after compilation)
 for 1, 10, 100, 1000 walkers and 1, 3, 5, 10 modes, old and new back to back in the
-same process, best of ``--reps``.
+same process, best of ``--reps``, and each as a fraction of the host's scalar FMA
+limit measured at the start (``host_probe``: 300 flops per pedestrian-step), because
+this shared host's speed drifts by up to ~1.6x over minutes.
 """
 from __future__ import annotations
 
@@ -35,6 +37,11 @@ import tempfile
 import time
 
 import numpy as np
+
+try:
+    import host_probe
+except ImportError:  # imported as benchmarks.bench_kernel
+    from benchmarks import host_probe
 
 from hsi_crowd import crowd_sim, engine, gait, simulation
 from hsi_crowd.bridge import paper_bridge
@@ -272,12 +279,15 @@ def speed_case(K, n, nm, seconds, integ="rk4", ctrl="paper", reps=3, pool=None):
 
 def speed(Kref, Knew, reps=3, quick=False, ns=(1, 10, 100, 1000), modes=(1, 3, 5, 10)):
     print(f"nproc {os.cpu_count()}  load average {os.getloadavg()}")
+    probe0 = host_probe.scalar_flops()
+    print(host_probe.describe(probe0))
     solver = SolverSettings()
     pools = {K: crowd_walkers(K, 50, solver) for K in (Kref, Knew)}
     # warm-up (compilation or cache load) outside the timings
     for K in (Kref, Knew):
         speed_case(K, 2, 3, 0.01, reps=1, pool=pools[K])
-    print(f"{'case':34s} {'ref Mps/s':>10s} {'new Mps/s':>10s} {'ratio':>7s} {'events/step':>12s}")
+    print(f"{'case':34s} {'ref Mps/s':>10s} {'new Mps/s':>10s} {'ratio':>7s} {'events/step':>12s} "
+          f"{'new/limit':>9s}")
     for integ, ctrl in (("rk4", "paper"), ("rk4", "continuous"), ("newmark", "paper")):
         for n in ns:
             for nm in modes:
@@ -289,8 +299,9 @@ def speed(Kref, Knew, reps=3, quick=False, ns=(1, 10, 100, 1000), modes=(1, 3, 5
                 vr, evr = speed_case(Kref, n, nm, sec_ref, integ, ctrl, reps, pools[Kref])
                 vn, evn = speed_case(Knew, n, nm, sec_new, integ, ctrl, reps, pools[Knew])
                 print(f"{integ:7s} {ctrl:10s} n={n:4d} modes={nm:2d}  {vr / 1e6:10.3f} {vn / 1e6:10.3f} "
-                      f"{vn / vr:7.1f} {evn:12.3f}", flush=True)
+                      f"{vn / vr:7.1f} {evn:12.3f} {host_probe.fraction(vn, probe0):9.1%}", flush=True)
     print(f"load average {os.getloadavg()}")
+    print(host_probe.describe(host_probe.scalar_flops()) + " (at the end; new/limit used the start's)")
 
 
 def compile_time(spec):

@@ -31,6 +31,8 @@ import time
 from pathlib import Path
 
 
+import host_probe
+
 from hsi_crowd import _kernel as K
 from hsi_crowd import gait as gait_mod
 from hsi_crowd.bridge import PAPER_BRIDGE, paper_bridge
@@ -87,6 +89,8 @@ def main(argv=None):
     print(f"machine: nproc {os.cpu_count()}, load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}, "
           f"{_cpu_model()}, Python {platform.python_version()}")
 
+    probe = host_probe.scalar_flops()
+    print(host_probe.describe(probe))
     # compile (or load from the on-disk cache) before timing
     t0 = time.perf_counter()
     g = gait_mod.find_gait(walker, solver)
@@ -114,7 +118,8 @@ def main(argv=None):
     n_k = int(res.counters[K.C_PEDSTEPS])
     print(f"engine.run_walkers (no recording): {n_k} pedestrian-steps in {t_k * 1e3:.1f} ms -> "
           f"{n_k / t_k:,.0f} pedestrian-steps/s per core (median {n_k / t_k_med:,.0f}); "
-          f"{t_k / n_k * 1e9:.0f} ns per pedestrian-step")
+          f"{t_k / n_k * 1e9:.0f} ns per pedestrian-step; {host_probe.fraction(n_k / t_k, probe):.1%} of the probe's "
+          f"scalar limit at {host_probe.FLOPS_PER_PEDESTRIAN_STEP} flops per pedestrian-step")
 
     # the same model in scipy solve_ivp (RK45), from the same start state
     ref = _load_reference()
@@ -147,6 +152,7 @@ def main(argv=None):
           f"{statistics.median(walls):.2f} s over {len(walls)} runs; status {summary['status']}, "
           f"{summary['steps']} steps")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(host_probe.describe(host_probe.scalar_flops()) + " (at the end)")
     return 0
 
 
