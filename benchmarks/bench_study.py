@@ -7,11 +7,11 @@ is the bar. Prints the speed-ups, the efficiency against the limit and the Dask 
 storage overhead; then (``--full``) the wall time of the 1000-realization Sétra class III
 study (120 s window), or its estimate from the measured rate.
 
-    python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--rounds 2] [--full]
+    python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--blocks 2] [--full]
 
-The host's speed drifts (other tenants), so the configurations (1 plain process, 2 plain
-processes, 1 and 2 Dask workers) are run in ``--rounds`` rounds in rotated order and the
-fastest time of each is used.
+The host's speed drifts (other tenants), so the realizations are split into ``--blocks``
+blocks; each block runs the four configurations (1 plain process, 2 plain processes, 1 and
+2 Dask workers) back to back in a rotated order, and the times are summed over the blocks.
 """
 import argparse
 import os
@@ -19,6 +19,8 @@ import subprocess
 import sys
 import tempfile
 import time
+
+import host_probe
 
 PLAIN = r"""
 import sys, time
@@ -67,7 +69,8 @@ def main():
     ap.add_argument("--realizations", type=int, default=200)
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--full", action="store_true", help="also run the 1000-realization Setra III study")
-    ap.add_argument("--rounds", type=int, default=2, help="rounds of the four configurations (best counts)")
+    ap.add_argument("--blocks", type=int, default=2,
+                    help="interleaved blocks of realizations (all four configurations per block)")
     a = ap.parse_args()
     from distributed import Client
 
@@ -77,14 +80,20 @@ def main():
 
     n = a.realizations
     tmp = tempfile.mkdtemp()
-    path = os.path.join(tmp, "bench.toml")
-    with open(path, "w") as f:
-        f.write(TOML.format(n=n, store=os.path.join(tmp, "s.zarr"), duration=a.duration))
-    st = load_study(path)
-    print(f"nproc {os.cpu_count()}, load {os.getloadavg()[0]:.2f}; {n} realizations, {a.duration:g} s window")
-    warm_numba_cache(run_realization, st)
+    print(f"nproc {os.cpu_count()}, load {os.getloadavg()[0]:.2f}; {n} realizations, {a.duration:g} s window, "
+          f"{a.blocks} interleaved blocks")
+    print(host_probe.describe(host_probe.scalar_flops()))
 
-    def dask_run(workers, tag):
+    def block_study(b, m):
+        # each block is a study of its own (root seed 1 + b), so that every configuration
+        # runs exactly the same realizations within a block
+        path = os.path.join(tmp, f"bench{b}.toml")
+        with open(path, "w") as f:
+            f.write(TOML.format(n=m, store=os.path.join(tmp, f"s{b}.zarr"), duration=a.duration)
+                    .replace("root_seed = 1", f"root_seed = {1 + b}"))
+        return path, load_study(path)
+
+    def dask_run(st, workers, tag):
         store = os.path.join(tmp, f"w{workers}-{tag}.zarr")
         with make_local_cluster(workers) as cluster, Client(cluster) as client:
             client.run(lambda: run_realization(st, 0))  # workers load the caches before timing
@@ -92,27 +101,31 @@ def main():
             run_study(st, run_realization, SCHEMA, client=client, store=store)
             return time.perf_counter() - t0
 
-    # The host's speed drifts by up to ~1.6x over minutes (shared machine), so the four
-    # configurations are run in rounds, in a rotated order, and the fastest of each counts.
-    configs = {
-        "plain1": lambda r: plain(path, [(0, n)])[1][0],
-        "plain2": lambda r: max(plain(path, [(0, n // 2), (n // 2, n)])[1]),
-        "dask1": lambda r: dask_run(1, r),
-        "dask2": lambda r: dask_run(2, r),
-    }
-    names = list(configs)
-    best = {k: float("inf") for k in names}
-    for r in range(a.rounds):
-        order = names[r % len(names):] + names[:r % len(names)]
-        times = {}
-        for k in order:
-            times[k] = configs[k](r)
-            best[k] = min(best[k], times[k])
-        print(f"round {r + 1}: " + ", ".join(f"{k} {times[k]:.1f} s" for k in names), flush=True)
-    p1, p2 = best["plain1"], best["plain2"]
-    res = {1: best["dask1"], 2: best["dask2"]}
+    # The host's speed drifts by up to ~1.6x over minutes (shared machine): the
+    # realizations are split into blocks, every block runs all four configurations back
+    # to back (in a rotated order), and the times are summed over the blocks, so that a
+    # slow spell falls on all four alike.
+    names = ["plain1", "plain2", "dask1", "dask2"]
+    total = dict.fromkeys(names, 0.0)
+    sizes = [n // a.blocks + (1 if b < n % a.blocks else 0) for b in range(a.blocks)]
+    for b, m in enumerate(sizes):
+        path, st = block_study(b, m)
+        warm_numba_cache(run_realization, st)
+        runs = {
+            "plain1": lambda: plain(path, [(0, m)])[1][0],
+            "plain2": lambda: max(plain(path, [(0, m // 2), (m // 2, m)])[1]),
+            "dask1": lambda: dask_run(st, 1, b),
+            "dask2": lambda: dask_run(st, 2, b),
+        }
+        order = names[b % 4:] + names[:b % 4]
+        times = {k: runs[k]() for k in order}
+        for k in names:
+            total[k] += times[k]
+        print(f"block {b + 1} ({m} realizations): " + ", ".join(f"{k} {times[k]:.1f} s" for k in names), flush=True)
+    p1, p2 = total["plain1"], total["plain2"]
+    res = {1: total["dask1"], 2: total["dask2"]}
     limit = p1 / p2
-    print(f"best of {a.rounds} rounds: plain 1 process {p1:.1f} s; 2 processes {p2:.1f} s (slower of the two) "
+    print(f"summed over the blocks: plain 1 process {p1:.1f} s; 2 processes {p2:.1f} s (slower of the two) "
           f"-> hardware limit {limit:.2f}x")
     for workers in (1, 2):
         print(f"dask {workers} worker(s): {res[workers]:.1f} s")
@@ -120,6 +133,7 @@ def main():
     print(f"speed-up 2 vs 1 workers: {speedup:.2f}x; against the limit: {speedup / limit:.1%}")
     print(f"dask + storage overhead on 2 workers vs 2 plain processes: {(res[2] - p2) / res[2]:.1%} of the time")
     print(f"dask + storage overhead on 1 worker vs 1 plain process: {(res[1] - p1) / res[1]:.1%} of the time")
+    print(host_probe.describe(host_probe.scalar_flops()) + " (at the end)")
     rate = n / res[2]
     if a.full:
         st3 = load_study(os.path.join(os.path.dirname(__file__), "..", "pipelines", "study_setra_III.toml"))

@@ -207,7 +207,7 @@ def _execute_serial(task, batches, on_result):
         on_result(task(start, stop))
 
 
-def _execute_dask(client, task, batches, max_in_flight, on_result):
+def _execute_dask(client, task, batches, max_in_flight, on_result, started):
     from distributed import as_completed
 
     token = uuid.uuid4().hex[:12]
@@ -225,6 +225,7 @@ def _execute_dask(client, task, batches, max_in_flight, on_result):
     try:
         for _ in range(max_in_flight):
             submit_next()
+        started()
         for future in queue:
             result = future.result()  # raises the task's error (or KilledWorker)
             in_flight.discard(future)
@@ -237,7 +238,7 @@ def _execute_dask(client, task, batches, max_in_flight, on_result):
             client.cancel(list(in_flight))
 
 
-def _execute_executor(executor, task, batches, max_in_flight, on_result):
+def _execute_executor(executor, task, batches, max_in_flight, on_result, started):
     todo = iter(batches)
     in_flight = set()
 
@@ -249,6 +250,7 @@ def _execute_executor(executor, task, batches, max_in_flight, on_result):
     try:
         for _ in range(max_in_flight):
             submit_next()
+        started()
         while in_flight:
             finished, _ = concurrent.futures.wait(in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
             for future in finished:
@@ -353,6 +355,7 @@ def run_study(
     if requested is not None and int(requested) < 1:
         raise ValueError(f"batch_size = {requested!r} realizations: must be >= 1")
 
+    create = None  # a new store is created once the first tasks are out (see below)
     if os.path.exists(path):
         if not resume:
             raise FileExistsError(f"store {path!r} exists: pass resume=True to continue it")
@@ -367,8 +370,9 @@ def run_study(
             log.info("no store at %s yet: starting the study", path)
         chunk = int(requested) if requested is not None else auto_batch_size(fn, study, n_workers)
         chunk = min(chunk, n)
-        storage.create_store(path, study, schema, chunk, realization_function=_qualname(fn))
         done = np.zeros(n, dtype=bool)
+        create = functools.partial(storage.create_store, path, study, schema, chunk,
+                                   realization_function=_qualname(fn))
 
     size = int(requested) if requested is not None else chunk
     size = min(math.ceil(size / chunk) * chunk, math.ceil(n / chunk) * chunk)
@@ -390,7 +394,15 @@ def run_study(
     bar = _Progress(progress, int(done.sum()), n, desc=str(study.name))
     t0 = time.perf_counter()
 
-    writer = storage.BatchWriter(path)
+    writer = None
+
+    def started():
+        # A new store is created (about 0.5 s) while the workers compute the first
+        # tasks, not before, and opened once for all the writes.
+        nonlocal writer
+        if create is not None:
+            create()
+        writer = storage.BatchWriter(path)
 
     def on_result(result):
         start, stop, arrays, seconds = result
@@ -400,14 +412,16 @@ def run_study(
 
     try:
         if not batches:
-            pass
+            started()
         elif client is None:
+            started()
             _execute_serial(task, batches, on_result)
         elif _is_dask_client(client):
-            _execute_dask(client, task, batches, max_in_flight, on_result)
+            _execute_dask(client, task, batches, max_in_flight, on_result, started)
         elif hasattr(client, "submit"):
-            _execute_executor(client, task, batches, max_in_flight, on_result)
+            _execute_executor(client, task, batches, max_in_flight, on_result, started)
         elif hasattr(client, "map") or hasattr(client, "imap_unordered"):
+            started()
             _execute_map(client, fn, study, layout, batches, on_result)
         else:
             raise TypeError(f"client = {client!r}: needs submit(), map() or imap_unordered()")
