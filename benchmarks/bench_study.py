@@ -14,6 +14,7 @@ blocks; each block runs the four configurations (1 plain process, 2 plain proces
 2 Dask workers) back to back in a rotated order, and the times are summed over the blocks.
 """
 import argparse
+import logging
 import os
 import subprocess
 import sys
@@ -93,13 +94,31 @@ def main():
                     .replace("root_seed = 1", f"root_seed = {1 + b}"))
         return path, load_study(path)
 
+    class Grab(logging.Handler):
+        # run_study's closing log line: (name, n, wall, rate, busy %, task-seconds, workers, CPU-s)
+        last = None
+
+        def emit(self, record):
+            if "workers busy" in record.msg:
+                Grab.last = record.args
+
+    mlog = logging.getLogger("hsi_crowd.montecarlo")
+    mlog.setLevel(logging.INFO)
+    mlog.addHandler(Grab())
+    usage = {1: [0.0, 0.0, 0.0], 2: [0.0, 0.0, 0.0]}  # wall, task-seconds, parent CPU-seconds
+
     def dask_run(st, workers, tag):
         store = os.path.join(tmp, f"w{workers}-{tag}.zarr")
         with make_local_cluster(workers) as cluster, Client(cluster) as client:
             client.run(lambda: run_realization(st, 0))  # workers load the caches before timing
             t0 = time.perf_counter()
             run_study(st, run_realization, SCHEMA, client=client, store=store)
-            return time.perf_counter() - t0
+            wall = time.perf_counter() - t0
+        u = usage[workers]
+        u[0] += wall
+        u[1] += Grab.last[5]
+        u[2] += Grab.last[7]
+        return wall
 
     # The host's speed drifts by up to ~1.6x over minutes (shared machine): the
     # realizations are split into blocks, every block runs all four configurations back
@@ -133,6 +152,11 @@ def main():
     print(f"speed-up 2 vs 1 workers: {speedup:.2f}x; against the limit: {speedup / limit:.1%}")
     print(f"dask + storage overhead on 2 workers vs 2 plain processes: {(res[2] - p2) / res[2]:.1%} of the time")
     print(f"dask + storage overhead on 1 worker vs 1 plain process: {(res[1] - p1) / res[1]:.1%} of the time")
+    for workers, (wall, task_s, cpu_s) in usage.items():
+        # measured on one clock, so immune to the host's drift
+        print(f"dask {workers} worker(s), same clock: workers busy {task_s / (workers * wall):.1%} of the time "
+              f"(idle share = Dask + storage overhead {1 - task_s / (workers * wall):.1%}); the launching "
+              f"process (scheduler, client, writer) used {cpu_s / wall:.1%} of one core")
     print(host_probe.describe(host_probe.scalar_flops()) + " (at the end)")
     rate = n / res[2]
     if a.full:

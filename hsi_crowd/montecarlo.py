@@ -395,6 +395,7 @@ def run_study(
     t0 = time.perf_counter()
 
     writer = None
+    busy = [0.0, time.process_time()]  # task seconds summed; this process's CPU clock at the start
 
     def started():
         # A new store is created (about 0.5 s) while the workers compute the first
@@ -406,6 +407,7 @@ def run_study(
 
     def on_result(result):
         start, stop, arrays, seconds = result
+        busy[0] += seconds
         writer.write(start, arrays)
         log.debug("realizations %d..%d written (task took %.3f s)", start, stop - 1, seconds)
         bar.update(int(np.count_nonzero(~done[start:stop])))
@@ -430,8 +432,13 @@ def run_study(
 
     elapsed = time.perf_counter() - t0
     if n_todo:
-        log.info("study %r: %d realizations in %.2f s (%.1f per second)",
-                 study.name, n_todo, elapsed, n_todo / max(elapsed, 1e-9))
+        # the workers' utilisation is measured against the same wall clock, so it shows
+        # the Dask and storage overhead whatever the host's speed does meanwhile
+        log.info("study %r: %d realizations in %.2f s (%.1f per second); workers busy %.1f %% of the "
+                 "time (%.2f task-seconds on %d worker(s)); this process used %.2f CPU-seconds",
+                 study.name, n_todo, elapsed, n_todo / max(elapsed, 1e-9),
+                 100.0 * busy[0] / max(elapsed * n_workers, 1e-9), busy[0], n_workers,
+                 time.process_time() - busy[1])
         storage.append_history(path, f"completed {n} realizations ({n_todo} in this run)")
     return storage.open_store(path)
 
