@@ -777,8 +777,7 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                             q += plz_[a] * PL[i, a] + ptz_[a] * PT[i, a]
                         Q[i] = -q
                 else:
-                    for i in range(nm):
-                        Q[i] = 0.0
+                    # (Q is zero here: the loop over the modes below resets it)
                     for a in range(n):
                         wl = 0.0
                         wdl = 0.0
@@ -809,8 +808,22 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                         fce_[a] = fcv
                         for i in range(nm):
                             Q[i] -= plz * PL[i, a] + ptz * PT[i, a]
+                # deck accelerations, in one loop over the modes with their RK4 update after
+                # stages 1-3 (few loops over the modes: with three modes each loop's set-up
+                # costs as much as its work); Q is reset for the next evaluation
+                upd = rk4 and ph >= 1 and ph <= 3
+                wgt = h / 3.0 if ph < 3 else h / 6.0
+                cn = 0.5 * h if ph == 1 else h
                 for i in range(nm):
-                    DA[i] = Q[i] / Mm[i] - 2.0 * xi[i] * om[i] * EVv[i] - om[i] * om[i] * EY[i]
+                    da = Q[i] / Mm[i] - 2.0 * xi[i] * om[i] * EVv[i] - om[i] * om[i] * EY[i]
+                    Q[i] = 0.0
+                    DA[i] = da
+                    if upd:
+                        vs = EVv[i]
+                        Y1[i] += wgt * vs
+                        V1[i] += wgt * da
+                        EY[i] = Yb[i] + cn * vs
+                        EVv[i] = Vb[i] + cn * da
                 # ---- use of the evaluation ----
                 if ph == 0:
                     for a in range(nv):
@@ -827,8 +840,6 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                 if ph == 4:
                     break
                 if rk4:
-                    wgt = h / 3.0 if ph < 3 else h / 6.0
-                    cn = 0.5 * h if ph == 1 else h
                     for a in range(nv):
                         u1[a] += wgt * eud[a]
                         z1[a] += wgt * ezd[a]
@@ -841,13 +852,6 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                         ez[a] = sz[a] + cn * kz
                         eud[a] = sud[a] + cn * dudd[a]
                         ezd[a] = szd[a] + cn * dzdd[a]
-                    for i in range(nm):
-                        vs = EVv[i]
-                        kv = DA[i]
-                        Y1[i] += wgt * vs
-                        V1[i] += wgt * kv
-                        EY[i] = Yb[i] + cn * vs
-                        EVv[i] = Vb[i] + cn * kv
                     if ph < 3:
                         ph += 1
                         continue
