@@ -4,11 +4,14 @@ Only finished realizations (``done``) with finite values enter a statistic; ``n`
 many did. Confidence intervals are bootstrap percentile intervals: resample the ``n``
 values with replacement ``n_boot`` times, recompute the statistic, take the
 ``(1 - ci) / 2`` and ``(1 + ci) / 2`` quantiles of the replicates. Quantiles are NumPy's
-default (``method="linear"``). The bootstrap generator is seeded per variable and station
-from ``seed``, so a summary is reproducible.
+default (``method="linear"``). The bootstrap generator is seeded per variable (from its
+name) and station from ``seed``, so a summary is reproducible: it does not depend on the
+order in which a store lists its variables (zarr v3 does not keep one) nor on which other
+variables it holds. Variables are reported in alphabetical order.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
@@ -37,12 +40,18 @@ def _finished(ds: xr.Dataset) -> xr.Dataset:
 
 
 def statistic_names(ds: xr.Dataset) -> list[str]:
-    """Numeric (integer or float) variables of ``ds`` over ``realization``, bookkeeping excluded."""
-    return [
+    """Numeric (integer or float) variables of ``ds`` over ``realization``, bookkeeping
+    excluded, in alphabetical order."""
+    return sorted(
         name for name, var in ds.data_vars.items()
         if name not in _NOT_STATISTICS and "realization" in var.dims and var.dtype.kind in "iuf"
         and "flag_values" not in var.attrs  # categorical (e.g. comfort class), not a statistic
-    ]
+    )
+
+
+def _name_key(name: str) -> int:
+    """A stable integer of a variable's name, for its bootstrap generator's spawn key."""
+    return int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "little")
 
 
 def _bootstrap(x: np.ndarray, stat, n_boot: int, rng: np.random.Generator) -> np.ndarray:
@@ -136,7 +145,7 @@ def summarize(ds, quantiles=(0.5, 0.9, 0.95, 0.99), n_boot: int = 1000, seed: in
         "seed": int(seed),
         "variables": {},
     }
-    for k, name in enumerate(statistic_names(fin)):
+    for name in statistic_names(fin):
         var = fin[name]
         other = [d for d in var.dims if d != "realization"]
         values = np.asarray(var.transpose("realization", *other).values, dtype=np.float64)
@@ -147,7 +156,7 @@ def summarize(ds, quantiles=(0.5, 0.9, 0.95, 0.99), n_boot: int = 1000, seed: in
         for j, position in enumerate(stations):
             x = values[:, j]
             x = x[np.isfinite(x)]
-            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k, j)))
+            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_name_key(name), j)))
             entry = _stats_1d(x, quantiles, n_boot, ci, rng)
             entry = {"station": None if position is None else float(position), **entry}
             stats.append(entry)

@@ -122,3 +122,18 @@ def test_plot_convergence_returns_axes():
     fig, ax2 = plt.subplots()
     assert plot_convergence(exp_dataset(300), "y", ax=ax2, station=1, n_boot=50) is ax2
     plt.close("all")
+
+
+def test_summary_does_not_depend_on_the_order_of_the_variables():
+    # zarr v3 lists a group's arrays in no fixed order, so two runs of the same study could
+    # list them differently: each variable's bootstrap is seeded from its own name
+    ds = exp_dataset(300)
+    ds["w"] = ("realization", np.sqrt(ds["x"].values), {"units": "m", "long_name": "w"})
+    reordered = ds[["w", "y", "done", "x", "spawn_key"]]
+    a = summarize(ds, quantiles=QUANTILES, n_boot=200, seed=3)
+    b = summarize(reordered, quantiles=QUANTILES, n_boot=200, seed=3)
+    assert list(a["variables"]) == list(b["variables"]) == ["w", "x", "y"]
+    assert a == b
+    # and a variable's intervals do not change when another variable is added
+    c = summarize(ds.drop_vars("w"), quantiles=QUANTILES, n_boot=200, seed=3)
+    assert c["variables"]["x"] == a["variables"]["x"]
