@@ -395,7 +395,8 @@ def run_study(
     t0 = time.perf_counter()
 
     writer = None
-    busy = [0.0, time.process_time()]  # task seconds summed; this process's CPU clock at the start
+    task_seconds = 0.0  # summed over the tasks collected
+    cpu0 = time.process_time()
 
     def started():
         # A new store is created (about 0.5 s) while the workers compute the first
@@ -406,8 +407,9 @@ def run_study(
         writer = storage.BatchWriter(path)
 
     def on_result(result):
+        nonlocal task_seconds
         start, stop, arrays, seconds = result
-        busy[0] += seconds
+        task_seconds += seconds
         writer.write(start, arrays)
         log.debug("realizations %d..%d written (task took %.3f s)", start, stop - 1, seconds)
         bar.update(int(np.count_nonzero(~done[start:stop])))
@@ -437,8 +439,8 @@ def run_study(
         log.info("study %r: %d realizations in %.2f s (%.1f per second); workers busy %.1f %% of the "
                  "time (%.2f task-seconds on %d worker(s)); this process used %.2f CPU-seconds",
                  study.name, n_todo, elapsed, n_todo / max(elapsed, 1e-9),
-                 100.0 * busy[0] / max(elapsed * n_workers, 1e-9), busy[0], n_workers,
-                 time.process_time() - busy[1])
+                 100.0 * task_seconds / max(elapsed * n_workers, 1e-9), task_seconds, n_workers,
+                 time.process_time() - cpu0)
         storage.append_history(path, f"completed {n} realizations ({n_todo} in this run)")
     return storage.open_store(path)
 
