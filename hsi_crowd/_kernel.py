@@ -230,6 +230,14 @@ def _legs(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden):
     return fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr
 
 
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _f_continuous(pdiss, pdeck, ud):
+    """Continuous-time control force (the dt -> 0 limit of paper eq. 5): the power the
+    dampers dissipate minus the power the legs put into the deck, over u' [N]; 0 when the
+    walker barely moves forward."""
+    return (pdiss - pdeck) / ud if ud > 1e-9 else 0.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _qh(th, h, p0, v0, a0, p1, v1, a1):
     """Quintic Hermite interpolation on [0, 1] of a value with its first two
@@ -735,9 +743,8 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                         fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
                             eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
                             k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-                        ud = eud[a]
                         if cont:
-                            fcv = (pdiss - pdeck) / ud if ud > 1e-9 else 0.0
+                            fcv = _f_continuous(pdiss, pdeck, eud[a])
                         else:
                             fcv = fc_[a]
                         dudd[a] = (fx + fcv) * im_[a]
@@ -751,11 +758,10 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                             fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
                                 eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
                                 k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-                            ud = eud[a]
                             ll_[a] = L
                             lt_[a] = Lt
                             espr_[a] = espr
-                            fce_[a] = (pdiss - pdeck) / ud if ud > 1e-9 else 0.0
+                            fce_[a] = _f_continuous(pdiss, pdeck, eud[a])
                     elif ext:
                         # leg lengths and spring energy only (no division)
                         for a in range(nv):
@@ -793,9 +799,8 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                         fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
                             eu[a], ez[a], eud[a], ezd[a], xl_[a], wl, wdl, xt_[a], wt, wdt,
                             k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-                        ud = eud[a]
                         if cont:
-                            fcv = (pdiss - pdeck) / ud if ud > 1e-9 else 0.0
+                            fcv = _f_continuous(pdiss, pdeck, eud[a])
                         else:
                             fcv = fc_[a]
                         dudd[a] = (fx + fcv) * im_[a]
