@@ -40,6 +40,23 @@ event residual (<= 1e-11 m) makes the landing leg's force jump at most
 k_leg * 1e-11 m (~2e-7 N). Stumbles and leaving the deck are checked at the grid
 points.
 
+That costs a whole-crowd integration per event, and events come at a rate
+proportional to the crowd: O(walkers^2) per step. With RK4 and ``n_repair`` or more
+walkers on the deck (``engine.REPAIR_FROM``, 32: the measured break-even) events are
+instead *repaired walker by walker*: the whole system takes the grid step with
+every contact as at its start; each walker whose event function changed sign is
+then integrated again alone (see :func:`_repair`): its own deck response as the step
+took it is recomputed and removed from the deck's motion, the rest of that motion
+(smooth over the step) is prescribed by its quintic Hermite interpolant, and the
+walker is integrated together with its own deck response by RK4 substeps to each
+event (Newton-polished), through the switch and to the end of the step. The deck's
+end state is corrected by the difference of the walker's two responses (the modal
+equations are linear, so this is exact for the deck up to RK4's own error). What is
+left is that the other walkers' stages saw the deck before the correction: an
+O(dt^4) term per event, measured 1000x below the scheme's own error at 1 ms (one
+walker: fourth order as before; tests/test_event_repair.py). An event then costs
+O(1): 1.2x faster at 100 walkers, 3-3.7x at 1000.
+
 Performance layout: :func:`run` keeps the walkers on the deck in a compact
 structure of arrays (swap-removal when one leaves) and calls :func:`_steps` for
 the grid steps between arrivals and departures, where the number of walkers is
@@ -355,14 +372,531 @@ _NVEC = 4  # walkers on the deck from which the stage evaluation takes the vecto
 _EV_TOL = 1e-11  # [m] event residual above which the substep is polished by Newton steps
 _J_FULL, _J_SUB = 1, 2  # jobs of the interval loop: whole remaining step / substep to an event
 _NWR = 54  # rows of the walker work array WS
-_NDR = 15  # rows of the deck work array DK
 _WR_RM = 53  # row of WS: removal mark (0 stays, 1 + reason stumbled, -1 left the deck)
+# rows of the deck work array DK (one column per mode)
+_DS = 15  # 5 rows: deck accelerations of the evaluations of the current interval, by stage
+_DC = 20  # 6 rows: quintic Hermite coefficients of the deck's step (in the step fraction)
+_S1Y, _S1V, _S2Y, _S2V, _S3Y, _S3V, _S4Y, _S4V = 26, 27, 28, 29, 30, 31, 32, 33  # deck at stages
+_TA = 34  # deck acceleration at the start of a walker's substep
+_ZPY, _ZPV, _ZTY, _ZTV = 35, 36, 37, 38  # deck response to one walker: as stepped / as repaired
+_CY, _CV, _CA = 39, 40, 41  # corrections of the deck's end state summed over repaired walkers
+_QE = 42  # the repaired walker's modal load in the end evaluation of the step
+_O2Y, _O2V, _O4Y, _O4V = 43, 44, 45, 46  # the rest of the deck at a substep's middle and end
+_ZEY, _ZEV, _ZAY, _ZAV, _ZSY, _ZSV = 47, 48, 49, 50, 51, 52  # walker's response: end, sums, stage
+_EA = 53  # deck acceleration under the walker at the end of the step
+_NDR = 54
+_EV_SLIP = 1e-8  # [m] an event function this far below zero at an interval start is an event there
+
+
+# ---- per-walker event repair (RK4) -----------------------------------------------
+# The step is taken for the whole system with every walker's contact as at its
+# start; a walker whose event function changed sign is then re-integrated alone
+# through its events, against the deck's motion over the step (the quintic Hermite
+# interpolant of the deck's two end states), and the deck's end state is corrected
+# by the difference of that walker's two load histories, integrated by RK4 on the
+# (linear, uncoupled) modal equations. See the module docstring for the error.
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _deck_coeffs(DK, Y0, V0, A0, Y1, V1, A1, h, nm):
+    """Coefficients c0..c5 (rows _DC..) of each mode's quintic Hermite interpolant in the
+    step fraction."""
+    hh = h * h
+    for i in range(nm):
+        c0 = Y0[i]
+        c1 = h * V0[i]
+        c2 = 0.5 * hh * A0[i]
+        p = Y1[i] - c0 - c1 - c2
+        v = h * V1[i] - c1 - 2.0 * c2
+        ac = hh * A1[i] - 2.0 * c2
+        DK[_DC, i] = c0
+        DK[_DC + 1, i] = c1
+        DK[_DC + 2, i] = c2
+        DK[_DC + 3, i] = 10.0 * p - 4.0 * v + 0.5 * ac
+        DK[_DC + 4, i] = -15.0 * p + 7.0 * v - ac
+        DK[_DC + 5, i] = 6.0 * p - 3.0 * v + 0.5 * ac
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _deck_at(DK, th, h, nm, rY, rV, rA):
+    """The deck's interpolant at step fraction th: modal displacements, velocities and
+    (rA >= 0) accelerations into rows rY, rV, rA of DK."""
+    for i in range(nm):
+        c1 = DK[_DC + 1, i]
+        c2 = DK[_DC + 2, i]
+        c3 = DK[_DC + 3, i]
+        c4 = DK[_DC + 4, i]
+        c5 = DK[_DC + 5, i]
+        DK[rY, i] = DK[_DC, i] + th * (c1 + th * (c2 + th * (c3 + th * (c4 + th * c5))))
+        DK[rV, i] = (c1 + th * (2.0 * c2 + th * (3.0 * c3 + th * (4.0 * c4 + th * 5.0 * c5)))) / h
+        if rA >= 0:
+            DK[rA, i] = (2.0 * c2 + th * (6.0 * c3 + th * (12.0 * c4 + th * 20.0 * c5))) / (h * h)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
+    """Derivatives and leg outputs of walker (slot) a at a state, the deck's modal
+    displacements and velocities in rows rY, rV of DK: (u'', z'', P_lead, P_trail,
+    L_lead, L_trail, spring energy, control force)."""
+    wl = 0.0
+    wdl = 0.0
+    wt = 0.0
+    wdt = 0.0
+    for i in range(nm):
+        p = PL[i, a]
+        q = PT[i, a]
+        y = DK[rY, i]
+        v = DK[rV, i]
+        wl += p * y
+        wdl += p * v
+        wt += q * y
+        wdt += q * v
+    fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
+        u, z, ud, zd, WS[34, a], wl, wdl, WS[35, a], wt, wdt,
+        WS[28, a], WS[29, a], WS[30, a], WS[36, a], WS[37, a], WS[38, a])
+    fcv = _f_continuous(pdiss, pdeck, ud) if cont else WS[39, a]
+    im = WS[27, a]
+    return (fx + fcv) * im, fz * im - G, plz, ptz, L, Lt, espr, fcv
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _rk4_1(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
+    """One classical RK4 step of length hs of walker a alone, from (u, z, u', z') with
+    first stage (ku, kz); the deck at the second/third and fourth stages is read from
+    rows _S2*, _S3*, _S4* of DK. The vertical leg loads of stages 2-4 go to columns 1-3
+    of PF (column 0 holds the first stage's). Returns the end state."""
+    c = 0.5 * hs
+    u2 = u + c * ud
+    z2 = z + c * zd
+    ud2 = ud + c * ku
+    zd2 = zd + c * kz
+    k2u, k2z, pl, pt, L, Lt, espr, fcv = _eval1(a, u2, z2, ud2, zd2, WS, PL, PT, DK, _S2Y, _S2V, nm, cont)
+    PF[0, 1] = pl
+    PF[1, 1] = pt
+    u3 = u + c * ud2
+    z3 = z + c * zd2
+    ud3 = ud + c * k2u
+    zd3 = zd + c * k2z
+    k3u, k3z, pl, pt, L, Lt, espr, fcv = _eval1(a, u3, z3, ud3, zd3, WS, PL, PT, DK, _S3Y, _S3V, nm, cont)
+    PF[0, 2] = pl
+    PF[1, 2] = pt
+    u4 = u + hs * ud3
+    z4 = z + hs * zd3
+    ud4 = ud + hs * k3u
+    zd4 = zd + hs * k3z
+    k4u, k4z, pl, pt, L, Lt, espr, fcv = _eval1(a, u4, z4, ud4, zd4, WS, PL, PT, DK, _S4Y, _S4V, nm, cont)
+    PF[0, 3] = pl
+    PF[1, 3] = pt
+    w = hs / 6.0
+    return (u + w * (ud + 2.0 * ud2 + 2.0 * ud3 + ud4), z + w * (zd + 2.0 * zd2 + 2.0 * zd3 + zd4),
+            ud + w * (ku + 2.0 * k2u + 2.0 * k3u + k4u), zd + w * (kz + 2.0 * k2z + 2.0 * k3z + k4z))
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _rk4_modal_load(DK, rY, rV, a, PL, PT, PF, hs, om, xi, Mm, nm):
+    """One RK4 step of length hs of the modal equations (rows rY, rV of DK) under the
+    load of walker a alone, its vertical leg loads at the four stages in PF."""
+    for i in range(nm):
+        p = PL[i, a]
+        q = PT[i, a]
+        im = 1.0 / Mm[i]
+        c2 = 2.0 * xi[i] * om[i]
+        w2 = om[i] * om[i]
+        y0 = DK[rY, i]
+        v0 = DK[rV, i]
+        c = 0.5 * hs
+        a1 = -(PF[0, 0] * p + PF[1, 0] * q) * im - c2 * v0 - w2 * y0
+        y2 = y0 + c * v0
+        v2 = v0 + c * a1
+        a2 = -(PF[0, 1] * p + PF[1, 1] * q) * im - c2 * v2 - w2 * y2
+        y3 = y0 + c * v2
+        v3 = v0 + c * a2
+        a3 = -(PF[0, 2] * p + PF[1, 2] * q) * im - c2 * v3 - w2 * y3
+        y4 = y0 + hs * v3
+        v4 = v0 + hs * a3
+        a4 = -(PF[0, 3] * p + PF[1, 3] * q) * im - c2 * v4 - w2 * y4
+        w = hs / 6.0
+        DK[rY, i] = y0 + w * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
+        DK[rV, i] = v0 + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _switch(a, ev, tt, u, z, WS, PL, PT, PD, PI, act, EV, C, Yd, nm, kind, tab, span, scratch):
+    """Switch the contact of walker (slot) a at its event, at time tt with the COM at
+    (u, z) and the deck's modal displacements Yd: touch-down opens double support,
+    toe-off closes it, the gait-mode event (mid-stance) stops the run."""
+    j = act[a]
+    lead = PI[I_LEAD, j]
+    if ev == EV_TD:
+        new = 1 - lead
+        l0 = WS[29, a]
+        # trailing (old stance) leg length at this touch-down, for the damper (eq. 2)
+        xs = WS[34, a]
+        ws = _modal_sum(PL, a, Yd, nm)
+        ltd = math.sqrt((u - xs) ** 2 + (z - ws) ** 2)
+        PD[R_LTD, j] = ltd
+        WS[37, a] = ltd
+        den = l0 - ltd
+        if den < 1e-12:
+            den = 1e-12
+        WS[38, a] = 1.0 / den
+        xf = u + l0 * WS[32, a]
+        PD[F_X0 + new, j] = xf
+        PD[F_ON0 + new, j] = 1.0
+        shapes_at(xf, nm, kind, tab, span, scratch)
+        for i in range(nm):
+            PT[i, a] = PL[i, a]
+            PL[i, a] = scratch[i]
+        WS[35, a] = xs
+        WS[34, a] = xf
+        WS[36, a] = 1.0
+        PI[I_PHASE, j] = PH_DOUBLE
+        PI[I_LEAD, j] = new
+        PD[A_NTD, j] += 1.0
+        if xf >= 0.0 and xf <= span:
+            if PD[A_NTD_DECK, j] == 0.0:
+                PD[A_T_FIRST, j] = tt
+                PD[A_X_FIRST, j] = xf
+            PD[A_NTD_DECK, j] += 1.0
+            PD[A_T_LAST, j] = tt
+            PD[A_X_LAST, j] = xf
+        _log_event(EV, C, tt, j, EV_TD, xf, new)
+    elif ev == EV_TO:
+        tr = 1 - lead
+        PD[F_ON0 + tr, j] = 0.0
+        for i in range(nm):
+            PT[i, a] = 0.0
+        WS[36, a] = 0.0
+        WS[38, a] = 0.0
+        PI[I_PHASE, j] = PH_SINGLE
+        _log_event(EV, C, tt, j, EV_TO, PD[F_X0 + tr, j], tr)
+    else:
+        _log_event(EV, C, tt, j, EV_VLO, u, lead)
+        C[C_STOP] = 1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _screen1(a, gait_mode, h, WS, PD, act, u0, z0, ud0, zd0, k0u, k0z, u1, z1, ud1, zd1, k1u, k1z, lt1,
+             Y0, V0, A0, Y1, V1, A1, yth, wk, nm, kind, tab, span, PT):
+    """Event of walker (slot) a in an interval of length h from its states, first
+    derivatives and the deck at both ends (lt1: trailing-leg length at the end):
+    (kind, fraction, slope dg/dfraction), kind -1 if its event function does not
+    cross from > 0 to <= 0; fraction 0 if it starts just below zero (within _EV_SLIP)."""
+    l0 = WS[29, a]
+    sn = WS[31, a]
+    cs = WS[32, a]
+    xf = 0.0
+    g0 = 1.0
+    if WS[36, a] == 0.0:
+        if gait_mode and PD[A_NTD, act[a]] >= 1.0:
+            ev = EV_VLO
+            xf = WS[34, a]
+            if xf - u1 > 0.0 or xf - u0 <= 0.0:
+                return -1, 0.0, 0.0
+        else:
+            if zd1 >= 0.0:
+                return -1, 0.0, 0.0
+            ev = EV_TD
+            if z1 - l0 * sn - _w_at(u1 + l0 * cs, Y1, nm, kind, tab, span) > 0.0:
+                return -1, 0.0, 0.0
+            g0 = z0 - l0 * sn - _w_at(u0 + l0 * cs, Y0, nm, kind, tab, span)
+    else:
+        ev = EV_TO
+        xf = WS[35, a]
+        if l0 - lt1 > 0.0:
+            return -1, 0.0, 0.0
+        rx = u0 - xf
+        rz = z0 - _modal_sum(PT, a, Y0, nm)
+        g0 = l0 - math.sqrt(rx * rx + rz * rz)
+    if g0 <= 0.0:
+        if g0 > -_EV_SLIP:
+            return ev, 0.0, 0.0
+        return -1, 0.0, 0.0
+    wk[0] = u0
+    wk[1] = ud0
+    wk[2] = k0u
+    wk[3] = u1
+    wk[4] = ud1
+    wk[5] = k1u
+    wk[6] = z0
+    wk[7] = zd0
+    wk[8] = k0z
+    wk[9] = z1
+    wk[10] = zd1
+    wk[11] = k1z
+    wk[12] = l0
+    wk[13] = sn
+    wk[14] = cs
+    wk[15] = xf
+    th, gp = _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
+    if th < 0.0:
+        # the interpolant does not resolve the sign change (|g| at the rounding level
+        # at an end): take the end of the interval
+        return ev, 1.0, 0.0
+    return ev, th, gp
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _copy_rows(DK, src_y, src_v, dst_y, dst_v, nm):
+    for i in range(nm):
+        DK[dst_y, i] = DK[src_y, i]
+        DK[dst_v, i] = DK[src_v, i]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, th0, hs, h, WS, PL, PT, DK, nm, cont, om, xi, Mm):
+    """One RK4 step of length hs from step fraction th0 of walker a together with the
+    deck's response to its load (rows _ZTY, _ZTV of DK; end in _ZEY, _ZEV), the rest of
+    the deck's motion prescribed by its interpolant (rows _DC). (ku, kz, pl, pt): the
+    walker's derivatives and leg loads at the start. Returns the walker's end state."""
+    c = 0.5 * hs
+    _deck_at(DK, th0 + 0.5 * hs / h, h, nm, _O2Y, _O2V, -1)
+    _deck_at(DK, th0 + hs / h, h, nm, _O4Y, _O4V, -1)
+    # stage 1 of the response; stage-2 deck
+    for i in range(nm):
+        im = 1.0 / Mm[i]
+        y0 = DK[_ZTY, i]
+        v0 = DK[_ZTV, i]
+        ka = -(pl * PL[i, a] + pt * PT[i, a]) * im - 2.0 * xi[i] * om[i] * v0 - om[i] * om[i] * y0
+        DK[_ZAY, i] = v0
+        DK[_ZAV, i] = ka
+        DK[_ZSY, i] = y0 + c * v0
+        DK[_ZSV, i] = v0 + c * ka
+        DK[_S2Y, i] = DK[_O2Y, i] + DK[_ZSY, i]
+        DK[_S2V, i] = DK[_O2V, i] + DK[_ZSV, i]
+    u2 = u + c * ud
+    z2 = z + c * zd
+    ud2 = ud + c * ku
+    zd2 = zd + c * kz
+    k2u, k2z, pl2, pt2, L, Lt, espr, fcv = _eval1(a, u2, z2, ud2, zd2, WS, PL, PT, DK, _S2Y, _S2V, nm, cont)
+    for i in range(nm):
+        im = 1.0 / Mm[i]
+        ys = DK[_ZSY, i]
+        vs = DK[_ZSV, i]
+        ka = -(pl2 * PL[i, a] + pt2 * PT[i, a]) * im - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * ys
+        DK[_ZAY, i] += 2.0 * vs
+        DK[_ZAV, i] += 2.0 * ka
+        DK[_ZSY, i] = DK[_ZTY, i] + c * vs
+        DK[_ZSV, i] = DK[_ZTV, i] + c * ka
+        DK[_S2Y, i] = DK[_O2Y, i] + DK[_ZSY, i]
+        DK[_S2V, i] = DK[_O2V, i] + DK[_ZSV, i]
+    u3 = u + c * ud2
+    z3 = z + c * zd2
+    ud3 = ud + c * k2u
+    zd3 = zd + c * k2z
+    k3u, k3z, pl3, pt3, L, Lt, espr, fcv = _eval1(a, u3, z3, ud3, zd3, WS, PL, PT, DK, _S2Y, _S2V, nm, cont)
+    for i in range(nm):
+        im = 1.0 / Mm[i]
+        ys = DK[_ZSY, i]
+        vs = DK[_ZSV, i]
+        ka = -(pl3 * PL[i, a] + pt3 * PT[i, a]) * im - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * ys
+        DK[_ZAY, i] += 2.0 * vs
+        DK[_ZAV, i] += 2.0 * ka
+        DK[_ZSY, i] = DK[_ZTY, i] + hs * vs
+        DK[_ZSV, i] = DK[_ZTV, i] + hs * ka
+        DK[_S4Y, i] = DK[_O4Y, i] + DK[_ZSY, i]
+        DK[_S4V, i] = DK[_O4V, i] + DK[_ZSV, i]
+    u4 = u + hs * ud3
+    z4 = z + hs * zd3
+    ud4 = ud + hs * k3u
+    zd4 = zd + hs * k3z
+    k4u, k4z, pl4, pt4, L, Lt, espr, fcv = _eval1(a, u4, z4, ud4, zd4, WS, PL, PT, DK, _S4Y, _S4V, nm, cont)
+    w = hs / 6.0
+    for i in range(nm):
+        im = 1.0 / Mm[i]
+        ys = DK[_ZSY, i]
+        vs = DK[_ZSV, i]
+        ka = -(pl4 * PL[i, a] + pt4 * PT[i, a]) * im - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * ys
+        DK[_ZEY, i] = DK[_ZTY, i] + w * (DK[_ZAY, i] + vs)
+        DK[_ZEV, i] = DK[_ZTV, i] + w * (DK[_ZAV, i] + ka)
+        # the deck the walker stands on at the end of the substep
+        DK[_S4Y, i] = DK[_O4Y, i] + DK[_ZEY, i]
+        DK[_S4V, i] = DK[_O4V, i] + DK[_ZEV, i]
+    return (u + w * (ud + 2.0 * ud2 + 2.0 * ud3 + ud4), z + w * (zd + 2.0 * zd2 + 2.0 * zd3 + zd4),
+            ud + w * (ku + 2.0 * k2u + 2.0 * k3u + k4u), zd + w * (kz + 2.0 * k2z + 2.0 * k3z + k4z))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _deck_here(DK, th, h, a, PL, PT, pl, pt, om, xi, Mm, nm):
+    """The deck walker a stands on at step fraction th, into rows _S1Y, _S1V, _TA: the
+    rest of the deck on its interpolant plus a's own response (rows _ZTY, _ZTV, its
+    acceleration from a's leg loads pl, pt there)."""
+    _deck_at(DK, th, h, nm, _S1Y, _S1V, _TA)
+    for i in range(nm):
+        y = DK[_ZTY, i]
+        v = DK[_ZTV, i]
+        DK[_S1Y, i] += y
+        DK[_S1V, i] += v
+        DK[_TA, i] += (-(pl * PL[i, a] + pt * PT[i, a]) / Mm[i] - 2.0 * xi[i] * om[i] * v
+                       - om[i] * om[i] * y)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EV, C,
+            om, xi, Mm, nm, kind, tab, span, Yb, Vb, A0, Y1, V1, DA, DK, PF, wk, yth, scratch):
+    """Re-integrate walker (slot) a through its events of the step [t, t + h].
+
+    The whole system took the step with a's contact as at its start; a's event
+    function changed sign (kind ev, at fraction th, slope gp there). The deck's
+    response to a's load as the step took it is recomputed (RK4 from rest with a's
+    loads at the step's own stages) and taken out of the deck's motion; what is left
+    (the response to everything else, smooth over the step) is prescribed to a by
+    its quintic Hermite interpolant. a is then integrated together with its own
+    deck response by RK4 substeps to each event instant (Newton-polished on the
+    substep's residual), its contact switched, and on to the end of the step. The
+    difference of a's two responses at the end (and of its end load) is added to
+    the deck's corrections (rows _CY, _CV, _CA of DK). a's end state, end
+    derivatives and leg outputs replace the step's in WS. Returns the fraction of a
+    gait-mode stop (a's state at the stop in rows 10-13 of WS, the deck there in rows
+    _S1Y, _S1V of DK), else -1.
+    """
+    diag = C.shape[0] > NC
+    l0 = WS[29, a]
+    sn = WS[31, a]
+    cs = WS[32, a]
+    u = WS[0, a]
+    z = WS[1, a]
+    ud = WS[2, a]
+    zd = WS[3, a]
+    ku = WS[4, a]
+    kz = WS[5, a]
+    # ---- a's response as the step took it: the deck at the step's RK4 stages ----
+    for i in range(nm):
+        v2 = Vb[i] + 0.5 * h * A0[i]
+        v3 = Vb[i] + 0.5 * h * DK[_DS + 1, i]
+        DK[_S1Y, i] = Yb[i]
+        DK[_S1V, i] = Vb[i]
+        DK[_S2Y, i] = Yb[i] + 0.5 * h * Vb[i]
+        DK[_S2V, i] = v2
+        DK[_S3Y, i] = Yb[i] + 0.5 * h * v2
+        DK[_S3V, i] = v3
+        DK[_S4Y, i] = Yb[i] + h * v3
+        DK[_S4V, i] = Vb[i] + h * DK[_DS + 2, i]
+        DK[_QE, i] = -(WS[16, a] * PL[i, a] + WS[17, a] * PT[i, a])
+        DK[_ZPY, i] = 0.0
+        DK[_ZPV, i] = 0.0
+        DK[_ZTY, i] = 0.0
+        DK[_ZTV, i] = 0.0
+    r = _eval1(a, u, z, ud, zd, WS, PL, PT, DK, _S1Y, _S1V, nm, cont)
+    pl = r[2]
+    pt = r[3]
+    PF[0, 0] = pl
+    PF[1, 0] = pt
+    _rk4_1(a, u, z, ud, zd, ku, kz, h, WS, PL, PT, DK, nm, cont, PF)
+    _rk4_modal_load(DK, _ZPY, _ZPV, a, PL, PT, PF, h, om, xi, Mm, nm)
+    # ---- the rest of the deck's motion over the step: its interpolant ----
+    for i in range(nm):
+        im = 1.0 / Mm[i]
+        q1 = -(pl * PL[i, a] + pt * PT[i, a])
+        ye = Y1[i] - DK[_ZPY, i]
+        ve = V1[i] - DK[_ZPV, i]
+        ae = DA[i] - (DK[_QE, i] * im - 2.0 * xi[i] * om[i] * DK[_ZPV, i] - om[i] * om[i] * DK[_ZPY, i])
+        DK[_TA, i] = A0[i] - q1 * im
+        DK[_O2Y, i] = ye
+        DK[_O2V, i] = ve
+        DK[_O4Y, i] = ae
+    _deck_coeffs(DK, Yb, Vb, DK[_TA], DK[_O2Y], DK[_O2V], DK[_O4Y], h, nm)
+    # ---- a with its own response through its events ----
+    tau = 0.0
+    ue, ze, ude, zde = u, z, ud, zd
+    kue, kze, ple, pte, Le, Lte, espre, fcee = r
+    for i in range(nm):
+        DK[_ZEY, i] = 0.0
+        DK[_ZEV, i] = 0.0
+    while True:
+        if th > 0.0:
+            H = (1.0 - tau) * h
+            xf = WS[35, a] if ev == EV_TO else WS[34, a]
+            npol = 0
+            while True:
+                te = tau + th * (1.0 - tau)
+                hc = th * H
+                ue, ze, ude, zde = _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, tau, hc, h, WS, PL, PT, DK, nm,
+                                           cont, om, xi, Mm)
+                g = _g_state(ev, ue, ze, l0, sn, cs, xf, DK[_S4Y], nm, kind, tab, span, PT, a)
+                if abs(g) > _EV_TOL and npol < 8 and gp != 0.0:
+                    thn = th - g / gp
+                    if thn > 0.0 and thn <= 1.0:
+                        th = thn
+                        npol += 1
+                        if diag:
+                            C[NC + 1] += 1
+                        continue
+                break
+            if abs(g) > _EV_TOL:
+                C[C_ROOT_FAIL] += 1
+            if diag:
+                C[NC] = max(C[NC], np.int64(min(abs(g), 1.0) * 1e18))
+            _copy_rows(DK, _ZEY, _ZEV, _ZTY, _ZTV, nm)
+            u, z, ud, zd = ue, ze, ude, zde
+            tau = te
+        # the deck under a at the event
+        _deck_here(DK, tau, h, a, PL, PT, pl, pt, om, xi, Mm, nm)
+        C[C_EVENTS_LOCATED] += 1
+        _switch(a, ev, t + tau * h, u, z, WS, PL, PT, PD, PI, act, EV, C, DK[_S1Y], nm, kind, tab, span,
+                scratch)
+        if C[C_STOP] != 0:
+            WS[10, a] = u
+            WS[11, a] = z
+            WS[12, a] = ud
+            WS[13, a] = zd
+            return tau
+        # first stage of the rest of the step, with the new contact
+        ku, kz, pl, pt, L, Lt, espr, fcv = _eval1(a, u, z, ud, zd, WS, PL, PT, DK, _S1Y, _S1V, nm, cont)
+        if 1.0 - tau <= 1e-12:
+            kue, kze, ple, pte, Le, Lte, espre, fcee = ku, kz, pl, pt, L, Lt, espr, fcv
+            break
+        # the deck under a at the event, with a's new load (start of the rest)
+        _deck_here(DK, tau, h, a, PL, PT, pl, pt, om, xi, Mm, nm)
+        # the rest of the step in one substep, its end derivatives, and a's next event
+        hr = (1.0 - tau) * h
+        ue, ze, ude, zde = _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, tau, hr, h, WS, PL, PT, DK, nm, cont,
+                                   om, xi, Mm)
+        kue, kze, ple, pte, Le, Lte, espre, fcee = _eval1(a, ue, ze, ude, zde, WS, PL, PT, DK, _S4Y, _S4V,
+                                                         nm, cont)
+        for i in range(nm):
+            # the deck under a at the end of the step (interpolant end plus a's response)
+            DK[_O4Y, i] = DK[_S4Y, i]
+            DK[_O4V, i] = DK[_S4V, i]
+            DK[_EA, i] = (DK[_DC + 2, i] * 2.0 + 6.0 * DK[_DC + 3, i] + 12.0 * DK[_DC + 4, i]
+                          + 20.0 * DK[_DC + 5, i]) / (h * h) + (
+                -(ple * PL[i, a] + pte * PT[i, a]) / Mm[i] - 2.0 * xi[i] * om[i] * DK[_ZEV, i]
+                - om[i] * om[i] * DK[_ZEY, i])
+        ev2, th2, gp2 = _screen1(a, gait_mode, hr, WS, PD, act, u, z, ud, zd, ku, kz, ue, ze, ude, zde,
+                                 kue, kze, Lte, DK[_S1Y], DK[_S1V], DK[_TA], DK[_O4Y], DK[_O4V], DK[_EA],
+                                 yth, wk, nm, kind, tab, span, PT)
+        if ev2 < 0:
+            _copy_rows(DK, _ZEY, _ZEV, _ZTY, _ZTV, nm)
+            break
+        ev = ev2
+        th = th2
+        gp = gp2
+    WS[10, a] = ue
+    WS[11, a] = ze
+    WS[12, a] = ude
+    WS[13, a] = zde
+    WS[14, a] = kue
+    WS[15, a] = kze
+    WS[16, a] = ple
+    WS[17, a] = pte
+    WS[18, a] = Le
+    WS[19, a] = Lte
+    WS[20, a] = espre
+    WS[21, a] = fcee
+    # ---- the deck's correction for a's repaired load history ----
+    for i in range(nm):
+        dY = DK[_ZTY, i] - DK[_ZPY, i]
+        dV = DK[_ZTV, i] - DK[_ZPV, i]
+        qe = -(ple * PL[i, a] + pte * PT[i, a])
+        DK[_CY, i] += dY
+        DK[_CV, i] += dV
+        DK[_CA, i] += (qe - DK[_QE, i]) / Mm[i] - 2.0 * xi[i] * om[i] * dV - om[i] * om[i] * dY
+    return -1.0
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_STEPS)
 def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
            PD, PI, X, Yb, Vb, phi_st, ST, ring, rec_every, REC_T, REC_ST, REC_YV,
-           REC_N, rec_ped, REC_P, EV, C, gait_mode, WS, DK, PL, PT, act, pos, wk, wkb, IS, n):
+           REC_N, rec_ped, REC_P, EV, C, gait_mode, n_repair, WS, DK, PL, PT, act, pos, wk, wkb, PF, IS, n):
     """Grid steps of run() with a fixed set of n walkers on the deck.
 
     Returns (to run) when an arrival is due, when walkers are to leave (marked in
@@ -378,6 +912,8 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
     cont = ctrl == CTRL_CONTINUOUS
     paper = ctrl == CTRL_PAPER
     rk4 = integ == INT_RK4
+    # events repaired walker by walker (RK4, crowds of n_repair walkers or more on the deck)
+    rep = rk4 and n >= n_repair
     diag = C.shape[0] > NC
     NW = WS.shape[1]
     n_rec_max = REC_T.shape[0]
@@ -829,6 +1365,10 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                         V1[i] += wgt * da
                         EY[i] = Yb[i] + cn * vs
                         EVv[i] = Vb[i] + cn * da
+                if rep:
+                    # the stage's deck accelerations, for the repair of a walker's events
+                    for i in range(nm):
+                        DK[_DS + ph, i] = DA[i]
                 # ---- use of the evaluation ----
                 if ph == 0:
                     for a in range(nv):
@@ -908,9 +1448,14 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                 bnd0 = bnd0 * (1.0 + 1e-12) + 1e-300
                 best = 2.0
                 a_b = -1
+                nrep = 0
+                th_stop = -1.0
                 for a in range(n):
                     l0 = l0_[a]
                     xf = 0.0
+                    # (in repair mode the deck's corrections can leave an event function
+                    # a rounding-level step below zero at the start: an event there)
+                    slip = False
                     if ds_[a] == 0.0:
                         j = act[a]
                         if gait_mode and PD[A_NTD, j] >= 1.0:
@@ -929,8 +1474,11 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                                 continue
                             hz0 = sz[a] - l0 * sn_[a]
                             if hz0 <= bnd0:
-                                if hz0 - _w_at(su[a] + l0 * cs_[a], Yb, nm, kind, tab, span) <= 0.0:
-                                    continue
+                                g0 = hz0 - _w_at(su[a] + l0 * cs_[a], Yb, nm, kind, tab, span)
+                                if g0 <= 0.0:
+                                    if not (rep and g0 > -_EV_SLIP):
+                                        continue
+                                    slip = True
                     else:
                         ev = EV_TO
                         xf = xt_[a]
@@ -938,30 +1486,51 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                             continue
                         rx = su[a] - xf
                         rz = sz[a] - _modal_sum(PT, a, Yb, nm)
-                        if l0 - math.sqrt(rx * rx + rz * rz) <= 0.0:
-                            continue
-                    wk[0] = su[a]
-                    wk[1] = sud[a]
-                    wk[2] = kudd[a]
-                    wk[3] = u1[a]
-                    wk[4] = ud1[a]
-                    wk[5] = dudd[a]
-                    wk[6] = sz[a]
-                    wk[7] = szd[a]
-                    wk[8] = kzdd[a]
-                    wk[9] = z1[a]
-                    wk[10] = zd1[a]
-                    wk[11] = dzdd[a]
-                    wk[12] = l0
-                    wk[13] = sn_[a]
-                    wk[14] = cs_[a]
-                    wk[15] = xf
-                    th, gp = _locate(ev, h, wk, Yb, Vb, A0, Y1, V1, DA, yth, nm, kind, tab, span, PT, a)
-                    if th < 0.0:
-                        # the interpolant does not resolve the sign change (|g| at the
-                        # rounding level at an end): take the end of the interval
-                        th = 1.0
+                        g0 = l0 - math.sqrt(rx * rx + rz * rz)
+                        if g0 <= 0.0:
+                            if not (rep and g0 > -_EV_SLIP):
+                                continue
+                            slip = True
+                    if slip:
+                        th = 0.0
                         gp = 0.0
+                    else:
+                        wk[0] = su[a]
+                        wk[1] = sud[a]
+                        wk[2] = kudd[a]
+                        wk[3] = u1[a]
+                        wk[4] = ud1[a]
+                        wk[5] = dudd[a]
+                        wk[6] = sz[a]
+                        wk[7] = szd[a]
+                        wk[8] = kzdd[a]
+                        wk[9] = z1[a]
+                        wk[10] = zd1[a]
+                        wk[11] = dzdd[a]
+                        wk[12] = l0
+                        wk[13] = sn_[a]
+                        wk[14] = cs_[a]
+                        wk[15] = xf
+                        th, gp = _locate(ev, h, wk, Yb, Vb, A0, Y1, V1, DA, yth, nm, kind, tab, span, PT, a)
+                        if th < 0.0:
+                            # the interpolant does not resolve the sign change (|g| at the
+                            # rounding level at an end): take the end of the interval
+                            th = 1.0
+                            gp = 0.0
+                    if rep:
+                        # this walker alone through its events; the deck corrected below
+                        if nrep == 0:
+                            for i in range(nm):
+                                DK[_CY, i] = 0.0
+                                DK[_CV, i] = 0.0
+                                DK[_CA, i] = 0.0
+                        nrep += 1
+                        th_stop = _repair(a, ev, th, gp, tt, h, cont, gait_mode, WS, PL, PT, PD, PI, act,
+                                          EV, C, om, xi, Mm, nm, kind, tab, span, Yb, Vb, A0, Y1, V1,
+                                          DA, DK, PF, wk, yth, scratch)
+                        if th_stop >= 0.0:
+                            break
+                        continue
                     if th < best:
                         best = th
                         a_b = a
@@ -969,6 +1538,24 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                         gp_b = gp
                         for q in range(16):
                             wkb[q] = wk[q]
+                if th_stop >= 0.0:
+                    # gait mode: the run stops at the walker's event
+                    for a in range(n):
+                        su[a] = u1[a]
+                        sz[a] = z1[a]
+                        sud[a] = ud1[a]
+                        szd[a] = zd1[a]
+                    for i in range(nm):
+                        Yb[i] = DK[_S1Y, i]
+                        Vb[i] = DK[_S1V, i]
+                    tt += th_stop * h
+                    need_eval = True
+                    break
+                if nrep > 0:
+                    for i in range(nm):
+                        Y1[i] += DK[_CY, i]
+                        V1[i] += DK[_CV, i]
+                        DA[i] += DK[_CA, i]
                 if a_b < 0:
                     # no event: accept the interval
                     for a in range(nv):
@@ -1024,57 +1611,8 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
             h_left -= hc
             C[C_EVENTS_LOCATED] += 1
             # ---- switch the contact of walker a_b at tt ----
-            a = a_b
-            j = act[a]
-            lead = PI[I_LEAD, j]
-            if ev_b == EV_TD:
-                new = 1 - lead
-                u = su[a]
-                z = sz[a]
-                l0 = l0_[a]
-                # trailing (old stance) leg length at this touch-down, for the damper (eq. 2)
-                xs = xl_[a]
-                ws = _modal_sum(PL, a, Yb, nm)
-                ltd = math.sqrt((u - xs) ** 2 + (z - ws) ** 2)
-                PD[R_LTD, j] = ltd
-                ltd_[a] = ltd
-                den = l0 - ltd
-                if den < 1e-12:
-                    den = 1e-12
-                iden_[a] = 1.0 / den
-                xf = u + l0 * cs_[a]
-                PD[F_X0 + new, j] = xf
-                PD[F_ON0 + new, j] = 1.0
-                shapes_at(xf, nm, kind, tab, span, scratch)
-                for i in range(nm):
-                    PT[i, a] = PL[i, a]
-                    PL[i, a] = scratch[i]
-                xt_[a] = xs
-                xl_[a] = xf
-                ds_[a] = 1.0
-                PI[I_PHASE, j] = PH_DOUBLE
-                PI[I_LEAD, j] = new
-                PD[A_NTD, j] += 1.0
-                if xf >= 0.0 and xf <= span:
-                    if PD[A_NTD_DECK, j] == 0.0:
-                        PD[A_T_FIRST, j] = tt
-                        PD[A_X_FIRST, j] = xf
-                    PD[A_NTD_DECK, j] += 1.0
-                    PD[A_T_LAST, j] = tt
-                    PD[A_X_LAST, j] = xf
-                _log_event(EV, C, tt, j, EV_TD, xf, new)
-            elif ev_b == EV_TO:
-                tr = 1 - lead
-                PD[F_ON0 + tr, j] = 0.0
-                for i in range(nm):
-                    PT[i, a] = 0.0
-                ds_[a] = 0.0
-                iden_[a] = 0.0
-                PI[I_PHASE, j] = PH_SINGLE
-                _log_event(EV, C, tt, j, EV_TO, PD[F_X0 + tr, j], tr)
-            else:
-                _log_event(EV, C, tt, j, EV_VLO, su[a], lead)
-                C[C_STOP] = 1
+            _switch(a_b, ev_b, tt, su[a_b], sz[a_b], WS, PL, PT, PD, PI, act, EV, C, Yb, nm, kind, tab,
+                    span, scratch)
             if C[C_STOP] != 0:
                 need_eval = True
                 break
@@ -1175,7 +1713,7 @@ def _write_back(a, j, WS, PL, PT, X, PD, PI, PHI, nm):
 @njit(cache=True, nogil=True, error_model="numpy")
 def run(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
         PD, PI, PHI, X, Yb, Vb, phi_st, ST, ring, rec_every, REC_T, REC_ST, REC_YV,
-        REC_N, rec_ped, REC_P, EV, C, gait_mode):
+        REC_N, rec_ped, REC_P, EV, C, gait_mode, n_repair):
     """Simulate walkers (sorted by arrival time) on the modal deck until all have left.
 
     Arrays are allocated by the caller; see the Python layer for their shapes.
@@ -1205,6 +1743,7 @@ def run(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
     PT = np.zeros((nmp, NW))
     wk = np.zeros(16)
     wkb = np.zeros(16)
+    PF = np.zeros((2, 4))
     IS = np.zeros(4, np.int64)
     scratch = np.zeros(nmp)
     for i in range(nmp):
@@ -1282,7 +1821,7 @@ def run(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
         IS[2] = nxt
         _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                PD, PI, X, Yb, Vb, phi_st, ST, ring, rec_every, REC_T, REC_ST, REC_YV,
-               REC_N, rec_ped, REC_P, EV, C, gait_mode, WS, DK, PL, PT, act, pos, wk, wkb, IS, nact)
+               REC_N, rec_ped, REC_P, EV, C, gait_mode, n_repair, WS, DK, PL, PT, act, pos, wk, wkb, PF, IS, nact)
         step = IS[0]
         need_eval = IS[1] != 0
         t = step * dt
@@ -1415,10 +1954,10 @@ def apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
     # integer options through an array, so that run is compiled once for this call and
     # for the Python callers (literal arguments would make Numba compile a second,
     # literal-specialised copy of the whole kernel)
-    opts = np.array([SHAPE_SINE, 1, -1], np.int64)
+    opts = np.array([SHAPE_SINE, 1, -1, 1 << 40], np.int64)
     gm = opts[1] == 1
     run(dt, nmax, integ, ctrl, e0, e0, e0, opts[0], tab, 1e9, PD, PI, PHI, X, Yb, Vb,
-        phi_st, ST, ring, opts[1], REC_T, REC_ST, REC_YV, REC_N, opts[2], REC_P, EV, C, gm)
+        phi_st, ST, ring, opts[1], REC_T, REC_ST, REC_YV, REC_N, opts[2], REC_P, EV, C, gm, opts[3])
     if C[C_STOP] == 1:
         out[0] = X[1, 0]
         out[1] = X[3, 0]

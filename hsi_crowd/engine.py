@@ -72,10 +72,18 @@ def deck_arrays(bridge, span):
             np.ascontiguousarray(mm, float), int(kind), np.ascontiguousarray(tab, float), float(sp))
 
 
+# RK4 only: from this many walkers on the deck, a walker's gait event is handled by
+# re-integrating that walker alone through it (and correcting the deck), not the whole
+# system (see hsi_crowd._kernel, "Numerical scheme"); below it the whole crowd is
+# integrated to each event. The cost of an event is then O(1) instead of O(walkers).
+REPAIR_FROM = 32
+
+
 def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettings,
                 stations=(), record_every: int = 0, record_walker: int = -1,
                 event_capacity: int = 0, rms_window: float = 1.0, check_dt: bool = True,
-                n_steps: int | None = None, kernel=None, extra_counters: int = 0) -> KernelResult:
+                n_steps: int | None = None, kernel=None, extra_counters: int = 0,
+                repair_from: int | None = None) -> KernelResult:
     """Run the kernel for walkers on a bridge (or rigid ground of length ``span`` if None).
 
     record_every: keep time series every that many steps (0: none). ``n_steps`` caps
@@ -84,6 +92,8 @@ def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettin
     candidate); ``extra_counters`` lengthens the counter array for its diagnostics.
     """
     K_ = K if kernel is None else kernel
+    if repair_from is None:
+        repair_from = REPAIR_FROM
     om, xi, mm, kind, tab, span = deck_arrays(bridge, span)
     nm = om.size
     n = walkers.n
@@ -143,7 +153,7 @@ def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettin
     t0 = time.perf_counter()
     t_end = K_.run(solver.dt, n_steps, solver.integrator_code, solver.control_code, om, xi, mm, kind,
                   tab, span, PD, PI, PHI, X, Y, V, phi_st, ST, ring, int(record_every), rec_t, rec_st,
-                  rec_yv, rec_n, int(record_walker), rec_p, EV, C, False)
+                  rec_yv, rec_n, int(record_walker), rec_p, EV, C, False, int(repair_from))
     run_seconds = time.perf_counter() - t0
     nr = int(C[K.C_NREC])
     ne = int(C[K.C_NEV])
