@@ -492,28 +492,33 @@ def _rk4_1(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _modal_acc(q, m, xi, om, y, v):
+    """Acceleration of one mode (modal mass m, damping ratio xi, circular frequency om)
+    under the modal load q at displacement y and velocity v."""
+    return q / m - 2.0 * xi * om * v - om * om * y
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
 def _rk4_modal_load(DK, rY, rV, a, PL, PT, PF, hs, om, xi, Mm, nm):
     """One RK4 step of length hs of the modal equations (rows rY, rV of DK) under the
     load of walker a alone, its vertical leg loads at the four stages in PF."""
+    c = 0.5 * hs
     for i in range(nm):
         p = PL[i, a]
         q = PT[i, a]
-        im = 1.0 / Mm[i]
-        c2 = 2.0 * xi[i] * om[i]
-        w2 = om[i] * om[i]
+        m = Mm[i]
         y0 = DK[rY, i]
         v0 = DK[rV, i]
-        c = 0.5 * hs
-        a1 = -(PF[0, 0] * p + PF[1, 0] * q) * im - c2 * v0 - w2 * y0
+        a1 = _modal_acc(-(PF[0, 0] * p + PF[1, 0] * q), m, xi[i], om[i], y0, v0)
         y2 = y0 + c * v0
         v2 = v0 + c * a1
-        a2 = -(PF[0, 1] * p + PF[1, 1] * q) * im - c2 * v2 - w2 * y2
+        a2 = _modal_acc(-(PF[0, 1] * p + PF[1, 1] * q), m, xi[i], om[i], y2, v2)
         y3 = y0 + c * v2
         v3 = v0 + c * a2
-        a3 = -(PF[0, 2] * p + PF[1, 2] * q) * im - c2 * v3 - w2 * y3
+        a3 = _modal_acc(-(PF[0, 2] * p + PF[1, 2] * q), m, xi[i], om[i], y3, v3)
         y4 = y0 + hs * v3
         v4 = v0 + hs * a3
-        a4 = -(PF[0, 3] * p + PF[1, 3] * q) * im - c2 * v4 - w2 * y4
+        a4 = _modal_acc(-(PF[0, 3] * p + PF[1, 3] * q), m, xi[i], om[i], y4, v4)
         w = hs / 6.0
         DK[rY, i] = y0 + w * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
         DK[rV, i] = v0 + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
@@ -643,58 +648,56 @@ def _copy_rows(DK, src_y, src_v, dst_y, dst_v, nm):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+def _resp_stage(DK, a, PL, PT, pl, pt, first, cn, ro_y, ro_v, rd_y, rd_v, om, xi, Mm, nm):
+    """One of the first three RK4 stages of walker a's deck response: its derivative at
+    the stage state (rows _ZTY, _ZTV at the first stage, _ZSY, _ZSV after), under a's
+    leg loads pl, pt there, is added to the weighted sums (rows _ZAY, _ZAV; weight 1 at
+    the first stage, 2 after); the next stage state is _ZT + cn * derivative, and the
+    deck a stands on there (rows rd_y, rd_v) the rest of the deck (rows ro_y, ro_v) plus
+    that state."""
+    for i in range(nm):
+        if first:
+            ys = DK[_ZTY, i]
+            vs = DK[_ZTV, i]
+        else:
+            ys = DK[_ZSY, i]
+            vs = DK[_ZSV, i]
+        ka = _modal_acc(-(pl * PL[i, a] + pt * PT[i, a]), Mm[i], xi[i], om[i], ys, vs)
+        if first:
+            DK[_ZAY, i] = vs
+            DK[_ZAV, i] = ka
+        else:
+            DK[_ZAY, i] += 2.0 * vs
+            DK[_ZAV, i] += 2.0 * ka
+        DK[_ZSY, i] = DK[_ZTY, i] + cn * vs
+        DK[_ZSV, i] = DK[_ZTV, i] + cn * ka
+        DK[rd_y, i] = DK[ro_y, i] + DK[_ZSY, i]
+        DK[rd_v, i] = DK[ro_v, i] + DK[_ZSV, i]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
 def _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, th0, hs, h, WS, PL, PT, DK, nm, cont, om, xi, Mm):
     """One RK4 step of length hs from step fraction th0 of walker a together with the
     deck's response to its load (rows _ZTY, _ZTV of DK; end in _ZEY, _ZEV), the rest of
     the deck's motion prescribed by its interpolant (rows _DC). (ku, kz, pl, pt): the
-    walker's derivatives and leg loads at the start. Returns the walker's end state."""
+    walker's derivatives and leg loads at the start. Returns the walker's end state;
+    the deck it stands on at the end is left in rows _S4Y, _S4V."""
     c = 0.5 * hs
     _deck_at(DK, th0 + 0.5 * hs / h, h, nm, _O2Y, _O2V, -1)
     _deck_at(DK, th0 + hs / h, h, nm, _O4Y, _O4V, -1)
-    # stage 1 of the response; stage-2 deck
-    for i in range(nm):
-        im = 1.0 / Mm[i]
-        y0 = DK[_ZTY, i]
-        v0 = DK[_ZTV, i]
-        ka = -(pl * PL[i, a] + pt * PT[i, a]) * im - 2.0 * xi[i] * om[i] * v0 - om[i] * om[i] * y0
-        DK[_ZAY, i] = v0
-        DK[_ZAV, i] = ka
-        DK[_ZSY, i] = y0 + c * v0
-        DK[_ZSV, i] = v0 + c * ka
-        DK[_S2Y, i] = DK[_O2Y, i] + DK[_ZSY, i]
-        DK[_S2V, i] = DK[_O2V, i] + DK[_ZSV, i]
+    _resp_stage(DK, a, PL, PT, pl, pt, True, c, _O2Y, _O2V, _S2Y, _S2V, om, xi, Mm, nm)
     u2 = u + c * ud
     z2 = z + c * zd
     ud2 = ud + c * ku
     zd2 = zd + c * kz
     k2u, k2z, pl2, pt2, L, Lt, espr, fcv = _eval1(a, u2, z2, ud2, zd2, WS, PL, PT, DK, _S2Y, _S2V, nm, cont)
-    for i in range(nm):
-        im = 1.0 / Mm[i]
-        ys = DK[_ZSY, i]
-        vs = DK[_ZSV, i]
-        ka = -(pl2 * PL[i, a] + pt2 * PT[i, a]) * im - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * ys
-        DK[_ZAY, i] += 2.0 * vs
-        DK[_ZAV, i] += 2.0 * ka
-        DK[_ZSY, i] = DK[_ZTY, i] + c * vs
-        DK[_ZSV, i] = DK[_ZTV, i] + c * ka
-        DK[_S2Y, i] = DK[_O2Y, i] + DK[_ZSY, i]
-        DK[_S2V, i] = DK[_O2V, i] + DK[_ZSV, i]
+    _resp_stage(DK, a, PL, PT, pl2, pt2, False, c, _O2Y, _O2V, _S2Y, _S2V, om, xi, Mm, nm)
     u3 = u + c * ud2
     z3 = z + c * zd2
     ud3 = ud + c * k2u
     zd3 = zd + c * k2z
     k3u, k3z, pl3, pt3, L, Lt, espr, fcv = _eval1(a, u3, z3, ud3, zd3, WS, PL, PT, DK, _S2Y, _S2V, nm, cont)
-    for i in range(nm):
-        im = 1.0 / Mm[i]
-        ys = DK[_ZSY, i]
-        vs = DK[_ZSV, i]
-        ka = -(pl3 * PL[i, a] + pt3 * PT[i, a]) * im - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * ys
-        DK[_ZAY, i] += 2.0 * vs
-        DK[_ZAV, i] += 2.0 * ka
-        DK[_ZSY, i] = DK[_ZTY, i] + hs * vs
-        DK[_ZSV, i] = DK[_ZTV, i] + hs * ka
-        DK[_S4Y, i] = DK[_O4Y, i] + DK[_ZSY, i]
-        DK[_S4V, i] = DK[_O4V, i] + DK[_ZSV, i]
+    _resp_stage(DK, a, PL, PT, pl3, pt3, False, hs, _O4Y, _O4V, _S4Y, _S4V, om, xi, Mm, nm)
     u4 = u + hs * ud3
     z4 = z + hs * zd3
     ud4 = ud + hs * k3u
@@ -702,13 +705,11 @@ def _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, th0, hs, h, WS, PL, PT, DK, nm, con
     k4u, k4z, pl4, pt4, L, Lt, espr, fcv = _eval1(a, u4, z4, ud4, zd4, WS, PL, PT, DK, _S4Y, _S4V, nm, cont)
     w = hs / 6.0
     for i in range(nm):
-        im = 1.0 / Mm[i]
         ys = DK[_ZSY, i]
         vs = DK[_ZSV, i]
-        ka = -(pl4 * PL[i, a] + pt4 * PT[i, a]) * im - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * ys
+        ka = _modal_acc(-(pl4 * PL[i, a] + pt4 * PT[i, a]), Mm[i], xi[i], om[i], ys, vs)
         DK[_ZEY, i] = DK[_ZTY, i] + w * (DK[_ZAY, i] + vs)
         DK[_ZEV, i] = DK[_ZTV, i] + w * (DK[_ZAV, i] + ka)
-        # the deck the walker stands on at the end of the substep
         DK[_S4Y, i] = DK[_O4Y, i] + DK[_ZEY, i]
         DK[_S4V, i] = DK[_O4V, i] + DK[_ZEV, i]
     return (u + w * (ud + 2.0 * ud2 + 2.0 * ud3 + ud4), z + w * (zd + 2.0 * zd2 + 2.0 * zd3 + zd4),
@@ -716,18 +717,14 @@ def _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, th0, hs, h, WS, PL, PT, DK, nm, con
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _deck_here(DK, th, h, a, PL, PT, pl, pt, om, xi, Mm, nm):
-    """The deck walker a stands on at step fraction th, into rows _S1Y, _S1V, _TA: the
-    rest of the deck on its interpolant plus a's own response (rows _ZTY, _ZTV, its
-    acceleration from a's leg loads pl, pt there)."""
-    _deck_at(DK, th, h, nm, _S1Y, _S1V, _TA)
+def _accel_here(DK, th, h, a, PL, PT, pl, pt, rzy, rzv, rA, om, xi, Mm, nm):
+    """Modal accelerations of the deck walker a stands on at step fraction th, into row
+    rA: the interpolant of the rest of the deck plus a's own response (rows rzy, rzv:
+    its state there, under a's leg loads pl, pt). Rows _O2Y, _O2V serve as scratch."""
+    _deck_at(DK, th, h, nm, _O2Y, _O2V, rA)
     for i in range(nm):
-        y = DK[_ZTY, i]
-        v = DK[_ZTV, i]
-        DK[_S1Y, i] += y
-        DK[_S1V, i] += v
-        DK[_TA, i] += (-(pl * PL[i, a] + pt * PT[i, a]) / Mm[i] - 2.0 * xi[i] * om[i] * v
-                       - om[i] * om[i] * y)
+        DK[rA, i] += _modal_acc(-(pl * PL[i, a] + pt * PT[i, a]), Mm[i], xi[i], om[i], DK[rzy, i],
+                                DK[rzv, i])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -784,16 +781,12 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EV, C
     _rk4_1(a, u, z, ud, zd, ku, kz, h, WS, PL, PT, DK, nm, cont, PF)
     _rk4_modal_load(DK, _ZPY, _ZPV, a, PL, PT, PF, h, om, xi, Mm, nm)
     # ---- the rest of the deck's motion over the step: its interpolant ----
+    # (its start and end data, in rows _TA and _O* before _deck_coeffs reads them)
     for i in range(nm):
-        im = 1.0 / Mm[i]
-        q1 = -(pl * PL[i, a] + pt * PT[i, a])
-        ye = Y1[i] - DK[_ZPY, i]
-        ve = V1[i] - DK[_ZPV, i]
-        ae = DA[i] - (DK[_QE, i] * im - 2.0 * xi[i] * om[i] * DK[_ZPV, i] - om[i] * om[i] * DK[_ZPY, i])
-        DK[_TA, i] = A0[i] - q1 * im
-        DK[_O2Y, i] = ye
-        DK[_O2V, i] = ve
-        DK[_O4Y, i] = ae
+        DK[_TA, i] = A0[i] + (pl * PL[i, a] + pt * PT[i, a]) / Mm[i]
+        DK[_O2Y, i] = Y1[i] - DK[_ZPY, i]
+        DK[_O2V, i] = V1[i] - DK[_ZPV, i]
+        DK[_O4Y, i] = DA[i] - _modal_acc(DK[_QE, i], Mm[i], xi[i], om[i], DK[_ZPY, i], DK[_ZPV, i])
     _deck_coeffs(DK, Yb, Vb, DK[_TA], DK[_O2Y], DK[_O2V], DK[_O4Y], h, nm)
     # ---- a with its own response through its events ----
     tau = 0.0
@@ -827,10 +820,10 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EV, C
             if diag:
                 C[NC] = max(C[NC], np.int64(min(abs(g), 1.0) * 1e18))
             _copy_rows(DK, _ZEY, _ZEV, _ZTY, _ZTV, nm)
+            # the deck under a at the event (rows _S1*: at tau already when th = 0)
+            _copy_rows(DK, _S4Y, _S4V, _S1Y, _S1V, nm)
             u, z, ud, zd = ue, ze, ude, zde
             tau = te
-        # the deck under a at the event
-        _deck_here(DK, tau, h, a, PL, PT, pl, pt, om, xi, Mm, nm)
         C[C_EVENTS_LOCATED] += 1
         _switch(a, ev, t + tau * h, u, z, WS, PL, PT, PD, PI, act, EV, C, DK[_S1Y], nm, kind, tab, span,
                 scratch)
@@ -845,24 +838,18 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EV, C
         if 1.0 - tau <= 1e-12:
             kue, kze, ple, pte, Le, Lte, espre, fcee = ku, kz, pl, pt, L, Lt, espr, fcv
             break
-        # the deck under a at the event, with a's new load (start of the rest)
-        _deck_here(DK, tau, h, a, PL, PT, pl, pt, om, xi, Mm, nm)
+        # the deck's acceleration under a at the event, with a's new load (start of the rest)
+        _accel_here(DK, tau, h, a, PL, PT, pl, pt, _ZTY, _ZTV, _TA, om, xi, Mm, nm)
         # the rest of the step in one substep, its end derivatives, and a's next event
         hr = (1.0 - tau) * h
         ue, ze, ude, zde = _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, tau, hr, h, WS, PL, PT, DK, nm, cont,
                                    om, xi, Mm)
         kue, kze, ple, pte, Le, Lte, espre, fcee = _eval1(a, ue, ze, ude, zde, WS, PL, PT, DK, _S4Y, _S4V,
                                                          nm, cont)
-        for i in range(nm):
-            # the deck under a at the end of the step (interpolant end plus a's response)
-            DK[_O4Y, i] = DK[_S4Y, i]
-            DK[_O4V, i] = DK[_S4V, i]
-            DK[_EA, i] = (DK[_DC + 2, i] * 2.0 + 6.0 * DK[_DC + 3, i] + 12.0 * DK[_DC + 4, i]
-                          + 20.0 * DK[_DC + 5, i]) / (h * h) + (
-                -(ple * PL[i, a] + pte * PT[i, a]) / Mm[i] - 2.0 * xi[i] * om[i] * DK[_ZEV, i]
-                - om[i] * om[i] * DK[_ZEY, i])
+        # a's next event in the rest (the deck under a at its end: rows _S4*, _EA)
+        _accel_here(DK, 1.0, h, a, PL, PT, ple, pte, _ZEY, _ZEV, _EA, om, xi, Mm, nm)
         ev2, th2, gp2 = _screen1(a, gait_mode, hr, WS, PD, act, u, z, ud, zd, ku, kz, ue, ze, ude, zde,
-                                 kue, kze, Lte, DK[_S1Y], DK[_S1V], DK[_TA], DK[_O4Y], DK[_O4V], DK[_EA],
+                                 kue, kze, Lte, DK[_S1Y], DK[_S1V], DK[_TA], DK[_S4Y], DK[_S4V], DK[_EA],
                                  yth, wk, nm, kind, tab, span, PT)
         if ev2 < 0:
             _copy_rows(DK, _ZEY, _ZEV, _ZTY, _ZTV, nm)
@@ -889,7 +876,7 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EV, C
         qe = -(ple * PL[i, a] + pte * PT[i, a])
         DK[_CY, i] += dY
         DK[_CV, i] += dV
-        DK[_CA, i] += (qe - DK[_QE, i]) / Mm[i] - 2.0 * xi[i] * om[i] * dV - om[i] * om[i] * dY
+        DK[_CA, i] += _modal_acc(qe - DK[_QE, i], Mm[i], xi[i], om[i], dY, dV)
     return -1.0
 
 

@@ -83,17 +83,17 @@ def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettin
                 stations=(), record_every: int = 0, record_walker: int = -1,
                 event_capacity: int = 0, rms_window: float = 1.0, check_dt: bool = True,
                 n_steps: int | None = None, kernel=None, extra_counters: int = 0,
-                repair_from: int | None = None) -> KernelResult:
+                repair_from: int = REPAIR_FROM) -> KernelResult:
     """Run the kernel for walkers on a bridge (or rigid ground of length ``span`` if None).
 
     record_every: keep time series every that many steps (0: none). ``n_steps`` caps
     the grid steps (default: long enough for every walker to cross). ``kernel`` is
     the module holding ``run`` (default :mod:`hsi_crowd._kernel`; benchmarks pass a
     candidate); ``extra_counters`` lengthens the counter array for its diagnostics.
+    ``repair_from``: walkers on the deck from which RK4 repairs events walker by walker
+    (1: always; a huge number: never).
     """
     K_ = K if kernel is None else kernel
-    if repair_from is None:
-        repair_from = REPAIR_FROM
     om, xi, mm, kind, tab, span = deck_arrays(bridge, span)
     nm = om.size
     n = walkers.n
