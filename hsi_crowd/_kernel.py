@@ -148,28 +148,40 @@ _FM_STEPS = {"contract", "reassoc"}
 @njit(cache=True, nogil=True)
 def _w_at(x, Y, nm, kind, tab, span):
     """Deck deflection at x from modal coordinates Y (0 off the deck)."""
-    if nm == 0 or x < 0.0 or x > span:
-        return 0.0
-    if kind == SHAPE_SINE:
-        a = math.pi * x / span
-        s1 = math.sin(a)
-        c2 = 2.0 * math.cos(a)
-        w = s1 * Y[0]
-        sm, sc = 0.0, s1
-        for i in range(1, nm):
-            sn = c2 * sc - sm
-            w += sn * Y[i]
-            sm, sc = sc, sn
-        return w
-    ng = tab.shape[1]
-    pos = x / span * (ng - 1)
-    i0 = int(pos)
-    if i0 >= ng - 1:
-        i0 = ng - 2
-    fr = pos - i0
+    # (one loop over the modes with the shape's branch inside it: Numba's
+    # reference-count pruning then drops the increments of the array arguments; with a
+    # branch holding their last use it keeps them, two atomic operations per array per
+    # call. Reference counting was a sixth of a crowd's run time before the event
+    # helpers were made leaves of this form.)
+    n = nm if (x >= 0.0 and x <= span) else 0
+    sine = kind == SHAPE_SINE
+    s1 = 0.0
+    c2 = 0.0
+    i0 = 0
+    fr = 0.0
+    if n > 0:
+        if sine:
+            a = math.pi * x / span
+            s1 = math.sin(a)
+            c2 = 2.0 * math.cos(a)
+        else:
+            ng = tab.shape[1]
+            pos = x / span * (ng - 1)
+            i0 = min(int(pos), ng - 2)
+            fr = pos - i0
     w = 0.0
-    for i in range(nm):
-        w += (tab[i, i0] * (1.0 - fr) + tab[i, i0 + 1] * fr) * Y[i]
+    sm = 0.0
+    sc = s1
+    for i in range(n):
+        if not sine:
+            phi = tab[i, i0] * (1.0 - fr) + tab[i, i0 + 1] * fr
+        elif i == 0:
+            phi = s1
+        else:
+            phi = c2 * sc - sm
+            sm = sc
+            sc = phi
+        w += phi * Y[i]
     return w
 
 
@@ -274,75 +286,123 @@ def _qh(th, h, p0, v0, a0, p1, v1, a1):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _g_state(ev, u, z, l0, sn, cs, xf, Y, nm, kind, tab, span, PT, a):
-    """Event function of one walker at a state (events: g crosses from > 0 to <= 0).
+def _g_of(ev, u, z, l0, sn, xf, w_tip, w_foot):
+    """Event function of one walker (events: g crosses from > 0 to <= 0), from the
+    deck's deflection at the swing-leg tip (w_tip) or under the trailing foot (w_foot).
 
-    EV_TD: swing-leg tip height over the deck, z - l0 sin(theta0) - w(u + l0 cos(theta0));
-    EV_TO: l0 - trailing-leg length (trailing foot xf, its cached shapes in PT);
-    EV_VLO: stance foot xf - u (gait mode).
+    EV_TD: swing-leg tip height over the deck, z - l0 sin(theta0) - w_tip;
+    EV_TO: l0 - trailing-leg length (trailing foot xf); EV_VLO: stance foot xf - u
+    (gait mode).
     """
     if ev == EV_TD:
-        return z - l0 * sn - _w_at(u + l0 * cs, Y, nm, kind, tab, span)
+        return z - l0 * sn - w_tip
     if ev == EV_VLO:
         return xf - u
-    w = 0.0
-    for i in range(nm):
-        w += PT[i, a] * Y[i]
     rx = u - xf
-    rz = z - w
+    rz = z - w_foot
     return l0 - math.sqrt(rx * rx + rz * rz)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a):
-    """Event function on the quintic Hermite interpolant of the step, at fraction th."""
-    u = _qh(th, h, wk[0], wk[1], wk[2], wk[3], wk[4], wk[5])
-    z = _qh(th, h, wk[6], wk[7], wk[8], wk[9], wk[10], wk[11])
-    for i in range(nm):
-        yth[i] = _qh(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
-    return _g_state(ev, u, z, wk[12], wk[13], wk[14], wk[15], yth, nm, kind, tab, span, PT, a)
+def _g_state(ev, u, z, l0, sn, cs, xf, Y, nm, kind, tab, span, PT, a):
+    """Event function of one walker at a state, the deck's modal displacements Y (the
+    trailing foot's cached shapes in PT)."""
+    # (a function that passes arrays on pays one pair of atomic reference-count
+    # operations per array per call, a leaf like _w_at none: hot loops call leaves)
+    return _g_of(ev, u, z, l0, sn, xf, _w_at(u + l0 * cs, Y, nm if ev == EV_TD else 0, kind, tab, span),
+                 _modal_sum(PT, a, Y, nm if ev == EV_TO else 0))
+
+
+# [m] |g| on the interpolant at which its root is taken: a few rounding units of the
+# event function (metres of order 1), 100x below the substep's residual bar _EV_TOL.
+# (A tighter bar is never met: the iteration then only halves a bracket of rounding
+# noise, which doubled the evaluations per event.)
+_ROOT_TOL = 1e-13
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a):
     """Event instant (fraction of the step) on the interpolant, Illinois regula falsi.
 
-    Returns (theta, slope dg/dtheta there); theta = -1 if the interpolant shows no
-    crossing from > 0 to <= 0 over the step.
+    The event function is evaluated on the quintic Hermite interpolant of the step
+    (the walker's u, z from wk, the modes from the six arrays). Returns (theta,
+    slope dg/dtheta there); theta = -1 if the interpolant shows no crossing from > 0
+    to <= 0 over the step.
     """
-    ga = _g_interp(ev, 0.0, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
-    gb = _g_interp(ev, 1.0, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
-    if not (ga > 0.0 and gb <= 0.0):
-        return -1.0, 0.0
+    # (one evaluation site; stage 0: g(0), 1: g(1), 2: the iteration, 3 and 4: g at
+    # tc +- d for the slope, 5: done)
     ta = 0.0
     tb = 1.0
+    ga = 0.0
+    gb = 0.0
     side = 0
     tc = 1.0
-    for it in range(100):
+    d = 1e-6
+    t1 = 1.0
+    t0 = 0.0
+    g1 = 0.0
+    th = 0.0
+    it = 0
+    res = -1.0
+    slope = 0.0
+    stage = 0
+    while stage < 5:
+        u = _qh(th, h, wk[0], wk[1], wk[2], wk[3], wk[4], wk[5])
+        z = _qh(th, h, wk[6], wk[7], wk[8], wk[9], wk[10], wk[11])
+        for i in range(nm):
+            yth[i] = _qh(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
+        # (_g_state's body: calling it would cost reference counting in every iteration)
+        g = _g_of(ev, u, z, wk[12], wk[13], wk[15],
+                  _w_at(u + wk[12] * wk[14], yth, nm if ev == EV_TD else 0, kind, tab, span),
+                  _modal_sum(PT, a, yth, nm if ev == EV_TO else 0))
+        if stage == 0:
+            ga = g
+            th = 1.0
+            stage = 1
+            continue
+        if stage == 1:
+            gb = g
+            if not (ga > 0.0 and gb <= 0.0):
+                break
+            stage = 2
+        elif stage == 2:
+            if abs(g) < _ROOT_TOL or (tb - ta) < 1e-15:
+                it = 100
+            elif g > 0.0:
+                ta = tc
+                ga = g
+                if side == -1:
+                    gb *= 0.5
+                side = -1
+                it += 1
+            else:
+                tb = tc
+                gb = g
+                if side == 1:
+                    ga *= 0.5
+                side = 1
+                it += 1
+            if it == 100:
+                t1 = min(tc + d, 1.0)
+                t0 = max(tc - d, 0.0)
+                th = t1
+                stage = 3
+                continue
+        elif stage == 3:
+            g1 = g
+            th = t0
+            stage = 4
+            continue
+        else:
+            res = tc
+            slope = (g1 - g) / (t1 - t0)
+            stage = 5
+            continue
         tc = tb - gb * (tb - ta) / (gb - ga)
         if not (tc > ta and tc < tb):
             tc = 0.5 * (ta + tb)
-        gc = _g_interp(ev, tc, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
-        if abs(gc) < 1e-17 or (tb - ta) < 1e-15:
-            break
-        if gc > 0.0:
-            ta = tc
-            ga = gc
-            if side == -1:
-                gb *= 0.5
-            side = -1
-        else:
-            tb = tc
-            gb = gc
-            if side == 1:
-                ga *= 0.5
-            side = 1
-    d = 1e-6
-    t1 = min(tc + d, 1.0)
-    t0 = max(tc - d, 0.0)
-    g1 = _g_interp(ev, t1, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
-    g0 = _g_interp(ev, t0, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
-    return tc, (g1 - g0) / (t1 - t0)
+        th = tc
+    return res, slope
 
 
 @njit(cache=True, nogil=True)
