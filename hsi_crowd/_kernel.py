@@ -28,7 +28,8 @@ checked for a change of sign from > 0 to <= 0 (touch-down only while the COM is
 descending). Where it changed, the instant is estimated on the quintic Hermite
 interpolant of the interval (positions, velocities and accelerations of the walker
 and of the modes at both ends; the accelerations at the end are the next step's
-first stage), by Illinois regula falsi on the interpolant. The whole system is then
+first stage), by Illinois regula falsi on the interpolant (to |g| < 1e-13 m). The
+whole system is then
 integrated from the start to that instant (one substep; if the event function
 there is further than 1e-11 m from zero, the instant is corrected by Newton steps
 with the interpolant's slope and the substep redone), the contact is switched, and
@@ -66,7 +67,11 @@ a double-support weight, the feet's mode shapes cached at touch-down, at most fo
 arrays written per loop so that the runtime alias checks stay few, and those
 checks are hoisted to the entry of :func:`_steps`); below ``_NVEC`` walkers a
 fused scalar loop is used instead. No array is passed to a non-inlined function in
-the time loop except at events.
+the time loop except at events. Every jitted function that passes arrays on to another
+one (or uses one last inside a branch) pays an atomic increment and decrement of each
+array's reference count per call; the helpers called in loops (the event function
+on the interpolant, the deck at a point) are therefore leaves: loops over the modes
+with the branches inside, calling nothing that takes arrays.
 
 Control force (paper eq. 5): ``CTRL_PAPER`` evaluates ``F = (E0 - E) / du`` at
 each grid point with ``du = u' dt`` the horizontal travel over the coming step
