@@ -109,11 +109,14 @@ def _run_batch_bounds(fn, study, layout, bounds):
 # --------------------------------------------------------------------------------------
 # Planning
 # --------------------------------------------------------------------------------------
-def plan_batches(done: np.ndarray, chunk: int, batch_size: int) -> list[tuple[int, int]]:
+def plan_batches(done: np.ndarray, chunk: int, batch_size: int, tail: int = 0) -> list[tuple[int, int]]:
     """Batches ``(start, stop)`` covering every chunk that is not entirely done.
 
     Runs of consecutive unfinished chunks are cut into batches of ``batch_size`` (a multiple
-    of ``chunk``) realizations; each batch starts on a chunk boundary.
+    of ``chunk``) realizations; each batch starts on a chunk boundary. The last ``tail``
+    batches are cut into single chunks, so that the workers run out of work together
+    (with tasks of a second, the wait for the last one was 6 % of a short study on 2
+    workers).
     """
     done = np.asarray(done, dtype=bool)
     n = done.size
@@ -137,6 +140,9 @@ def plan_batches(done: np.ndarray, chunk: int, batch_size: int) -> list[tuple[in
         run.append(c)
     if run:
         batches.append(run)
+    if tail > 0:
+        cut = max(0, len(batches) - int(tail))
+        batches = batches[:cut] + [[c] for r in batches[cut:] for c in r]
     return [(r[0] * chunk, min((r[-1] + 1) * chunk, n)) for r in batches]
 
 
@@ -144,6 +150,11 @@ def _time_call(fn, study, index):
     t0 = time.perf_counter()
     fn(study, index)
     return time.perf_counter() - t0
+
+
+#: the last warm-up timing, ``(fn, study, seconds)``: auto_batch_size reuses it instead of
+#: computing one more realization while the workers wait
+_WARM = [None]
 
 
 def warm_numba_cache(fn, study, index: int = 0) -> float:
@@ -155,20 +166,27 @@ def warm_numba_cache(fn, study, index: int = 0) -> float:
     """
     seconds = _time_call(fn, study, index)
     log.info("warm-up call of %s took %.3f s", _qualname(fn), seconds)
+    _WARM[0] = (fn, study, seconds)
     return seconds
 
 
 def auto_batch_size(fn, study, n_workers: int = 1, target_seconds: float = TARGET_TASK_SECONDS) -> int:
     """Realizations per task for about ``target_seconds`` of work, from timing ``fn``.
 
-    Times one realization in this process (the workers wait meanwhile, so only one; a
+    Reuses the timing of :func:`warm_numba_cache` if it was the last call for the same
+    ``fn`` and study object and did not compile. Else times one realization in this
+    process (the workers wait meanwhile, so only one; a
     second one when the first took over ``_RETIME_SECONDS``, which is what a first call
     that compiles the kernels takes) and keeps at least ``MIN_TASKS_PER_WORKER`` tasks
     per worker. The count is rounded to the nearest (not down), so that a realization of
     0.6 s gives tasks of 2 (1.2 s), not 1.
     """
     n = int(study.n_realizations)
-    seconds = _time_call(fn, study, 0)
+    warm = _WARM[0]
+    if warm is not None and warm[0] is fn and warm[1] is study and warm[2] <= _RETIME_SECONDS:
+        seconds = warm[2]  # measured by warm_numba_cache just before
+    else:
+        seconds = _time_call(fn, study, 0)
     if seconds > _RETIME_SECONDS and n > 1:
         seconds = min(seconds, _time_call(fn, study, 1))
     by_time = max(1, int(round(target_seconds / max(seconds, 1e-9))))
@@ -356,6 +374,7 @@ def run_study(
         raise ValueError(f"batch_size = {requested!r} realizations: must be >= 1")
 
     create = None  # a new store is created once the first tasks are out (see below)
+    requested_auto = None  # the automatic task size of a new store
     if os.path.exists(path):
         if not resume:
             raise FileExistsError(f"store {path!r} exists: pass resume=True to continue it")
@@ -368,15 +387,22 @@ def run_study(
     else:
         if resume:
             log.info("no store at %s yet: starting the study", path)
-        chunk = int(requested) if requested is not None else auto_batch_size(fn, study, n_workers)
+        if requested is not None:
+            chunk = int(requested)
+        else:
+            # automatic: tasks of about a second, stored in half-task chunks so that the
+            # last tasks can be cut in two (see plan_batches)
+            auto = auto_batch_size(fn, study, n_workers)
+            chunk = max(1, auto // 2)
+            requested_auto = auto
         chunk = min(chunk, n)
         done = np.zeros(n, dtype=bool)
         create = functools.partial(storage.create_store, path, study, schema, chunk,
                                    realization_function=_qualname(fn))
 
-    size = int(requested) if requested is not None else chunk
+    size = int(requested) if requested is not None else (requested_auto or 2 * chunk)
     size = min(math.ceil(size / chunk) * chunk, math.ceil(n / chunk) * chunk)
-    batches = plan_batches(done, chunk, size)
+    batches = plan_batches(done, chunk, size, tail=n_workers if client is not None else 0)
     if max_in_flight is None:
         max_in_flight = max(2, TASKS_PER_WORKER * n_workers)
     if max_in_flight < 1:
@@ -467,8 +493,17 @@ def make_local_cluster(n_workers: int | None = None, *, env: dict | None = None,
         **{str(k): str(v) for k, v in (env or {}).items()},
     }
     kwargs.setdefault("dashboard_address", None)
-    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                        env=worker_env, **kwargs)
+    import dask
+
+    # On a machine with one core per worker every CPU-second of the cluster's own upkeep
+    # is taken from the realizations: no statistical profiler sampling the workers every
+    # 10 ms, memory checks every second instead of 0.1 s, system monitor every 2 s.
+    # (Read when the cluster starts; the workers get the configuration from their nanny.)
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "distributed.worker.memory.monitor-interval": "1s",
+                          "distributed.admin.system-monitor.interval": "2s"}):
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                            env=worker_env, **kwargs)
 
 
 def connect(address: str, **kwargs):

@@ -130,12 +130,39 @@ def test_plan_batches_cover_unfinished_chunks():
         plan_batches(done, 5, 7)
 
 
+def test_plan_batches_cut_the_tail_into_single_chunks():
+    done = np.zeros(40, bool)
+    # 4 batches of 2 chunks; the last 2 batches become 4 single chunks
+    got = plan_batches(done, 5, 10, tail=2)
+    assert got == [(0, 10), (10, 20), (20, 25), (25, 30), (30, 35), (35, 40)]
+    # every realization exactly once, in order, on chunk boundaries
+    idx = np.concatenate([np.arange(a, b) for a, b in got])
+    assert np.array_equal(idx, np.arange(40)) and all(a % 5 == 0 for a, _ in got)
+    # more tail batches than batches: all single chunks
+    assert plan_batches(done, 5, 10, tail=9) == [(i, i + 5) for i in range(0, 40, 5)]
+
+
 def test_auto_batch_size_and_warm_up():
     fn = FakeRealization(sleep=0.002)
     assert warm_numba_cache(fn, STUDY) >= 0.002
     # ~1 s per task would be ~500 realizations: capped to 4 tasks per worker
     assert auto_batch_size(fn, STUDY, n_workers=2) == 30 // 8
     assert 1 <= auto_batch_size(fn, STUDY, n_workers=1, target_seconds=0.005) <= 2
+
+
+def test_auto_batch_size_reuses_the_warm_up_timing(tmp_path):
+    # the warm-up call's time is used, not a second realization computed while workers wait
+    fn = FakeRealization(sleep=0.05, marker_dir=str(tmp_path))
+    warm_numba_cache(fn, STUDY)
+    assert len(list(tmp_path.iterdir())) == 1
+    # 0.05 s per realization (slept; a loaded host adds a few ms): 0.2 s tasks of 4
+    assert auto_batch_size(fn, STUDY, n_workers=1, target_seconds=0.2) == 4
+    assert len(list(tmp_path.iterdir())) == 1
+    # another function (or study) is timed afresh
+    other = FakeRealization(sleep=0.05, marker_dir=str(tmp_path / "other"))
+    (tmp_path / "other").mkdir()
+    auto_batch_size(other, STUDY, n_workers=1)
+    assert len(list((tmp_path / "other").iterdir())) == 1
 
 
 def test_existing_store_is_never_overwritten(tmp_path):
