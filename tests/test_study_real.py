@@ -86,3 +86,47 @@ def test_study_cli_runs_summarizes_and_exports(tmp_path):
     bad.write_text(dump({**simple, "solver": {"dt": 0.5}}))
     r4 = subprocess.run([sys.executable, "-m", "hsi_crowd.cli", "study", str(bad)], capture_output=True, text=True)
     assert r4.returncode == 2 and "solver.dt" in r4.stderr and str(bad) in r4.stderr
+
+
+_RERUN = r"""
+import sys
+import numpy as np
+from hsi_crowd.realization import SCHEMA, run_realization
+from hsi_crowd.study import load_study_dict
+st = load_study_dict({
+    "study": {"name": "rerun", "realizations": 3, "root_seed": 7, "store": "unused.zarr"},
+    "bridge": {"preset": "paper", "n_modes": 2},
+    "crowd": {"population": "literature"},
+    "arrivals": {"process": "poisson", "density": 0.3, "duration_s": 6.0},
+    "solver": {"dt": 1e-3},
+    "output": {"stations": ["midspan"]},
+})
+out = {}
+for i in range(3):
+    r = run_realization(st, i)
+    for k in SCHEMA:
+        out[f"{k}_{i}"] = np.asarray(r[k])
+np.savez(sys.argv[1], **out)
+"""
+
+
+@pytest.mark.slow
+def test_kernels_from_the_cache_give_the_freshly_compiled_results(tmp_path):
+    """A process that compiles the kernels and one that loads them from Numba's cache give
+    bitwise the same realizations. (Workers load cached kernels while a serial run may have
+    compiled its own: with fast-math in the time loop the two have been seen to differ in
+    the last digits after a refactor, which would break the serial = Dask guarantee.)"""
+    import os
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    files = []
+    for tag in ("compiled", "cached"):
+        f = tmp_path / f"{tag}.npz"
+        r = subprocess.run([sys.executable, "-c", _RERUN, str(f)], env=env, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        files.append(np.load(f))
+    assert any((tmp_path / "numba-cache").rglob("*.nbi")), "nothing was cached"
+    a, b = files
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        assert a[k].tobytes() == b[k].tobytes(), k
