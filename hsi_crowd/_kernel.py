@@ -347,7 +347,7 @@ def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a):
     t0 = 0.0
     g1 = 0.0
     th = 0.0
-    it = 0
+    it = 0  # iterations of the regula falsi (at most 100)
     res = -1.0
     slope = 0.0
     stage = 0
@@ -371,23 +371,22 @@ def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a):
                 break
             stage = 2
         elif stage == 2:
-            if abs(g) < _ROOT_TOL or (tb - ta) < 1e-15:
-                it = 100
-            elif g > 0.0:
-                ta = tc
-                ga = g
-                if side == -1:
-                    gb *= 0.5
-                side = -1
+            converged = abs(g) < _ROOT_TOL or (tb - ta) < 1e-15
+            if not converged:
+                if g > 0.0:
+                    ta = tc
+                    ga = g
+                    if side == -1:
+                        gb *= 0.5
+                    side = -1
+                else:
+                    tb = tc
+                    gb = g
+                    if side == 1:
+                        ga *= 0.5
+                    side = 1
                 it += 1
-            else:
-                tb = tc
-                gb = g
-                if side == 1:
-                    ga *= 0.5
-                side = 1
-                it += 1
-            if it == 100:
+            if converged or it == 100:
                 t1 = min(tc + d, 1.0)
                 t0 = max(tc - d, 0.0)
                 th = t1
@@ -524,11 +523,11 @@ def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
-def _rk4_1(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
-    """One classical RK4 step of length hs of walker a alone, from (u, z, u', z') with
-    first stage (ku, kz); the deck at the second/third and fourth stages is read from
-    rows _S2*, _S3*, _S4* of DK. The vertical leg loads of stages 2-4 go to columns 1-3
-    of PF (column 0 holds the first stage's). Returns the end state."""
+def _rk4_loads(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
+    """The RK4 stages 2-4 of a step of length hs of walker a alone, from (u, z, u', z')
+    with first stage (ku, kz), the deck at the second/third and fourth stages read from
+    rows _S2*, _S3*, _S4* of DK: their vertical leg loads into columns 1-3 of PF (column
+    0 holds the first stage's). (The repair needs the loads only, not the end state.)"""
     c = 0.5 * hs
     u2 = u + c * ud
     z2 = z + c * zd
@@ -551,9 +550,6 @@ def _rk4_1(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
     k4u, k4z, pl, pt, L, Lt, espr, fcv = _eval1(a, u4, z4, ud4, zd4, WS, PL, PT, DK, _S4Y, _S4V, nm, cont)
     PF[0, 3] = pl
     PF[1, 3] = pt
-    w = hs / 6.0
-    return (u + w * (ud + 2.0 * ud2 + 2.0 * ud3 + ud4), z + w * (zd + 2.0 * zd2 + 2.0 * zd3 + zd4),
-            ud + w * (ku + 2.0 * k2u + 2.0 * k3u + k4u), zd + w * (kz + 2.0 * k2z + 2.0 * k3z + k4z))
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
@@ -843,7 +839,7 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EV, C
     pt = r[3]
     PF[0, 0] = pl
     PF[1, 0] = pt
-    _rk4_1(a, u, z, ud, zd, ku, kz, h, WS, PL, PT, DK, nm, cont, PF)
+    _rk4_loads(a, u, z, ud, zd, ku, kz, h, WS, PL, PT, DK, nm, cont, PF)
     _rk4_modal_load(DK, _ZPY, _ZPV, a, PL, PT, PF, h, om, xi, Mm, nm)
     # ---- the rest of the deck's motion over the step: its interpolant ----
     # (its start and end data, in rows _TA and _O* before _deck_coeffs reads them)
