@@ -374,7 +374,7 @@ def run_study(
         raise ValueError(f"batch_size = {requested!r} realizations: must be >= 1")
 
     create = None  # a new store is created once the first tasks are out (see below)
-    requested_auto = None  # the automatic task size of a new store
+    size = int(requested) if requested is not None else None  # realizations per task
     if os.path.exists(path):
         if not resume:
             raise FileExistsError(f"store {path!r} exists: pass resume=True to continue it")
@@ -387,20 +387,20 @@ def run_study(
     else:
         if resume:
             log.info("no store at %s yet: starting the study", path)
-        if requested is not None:
-            chunk = int(requested)
-        else:
+        if size is None:
             # automatic: tasks of about a second, stored in half-task chunks so that the
             # last tasks can be cut in two (see plan_batches)
-            auto = auto_batch_size(fn, study, n_workers)
-            chunk = max(1, auto // 2)
-            requested_auto = auto
+            size = auto_batch_size(fn, study, n_workers)
+            chunk = max(1, size // 2)
+        else:
+            chunk = size
         chunk = min(chunk, n)
         done = np.zeros(n, dtype=bool)
         create = functools.partial(storage.create_store, path, study, schema, chunk,
                                    realization_function=_qualname(fn))
 
-    size = int(requested) if requested is not None else (requested_auto or 2 * chunk)
+    if size is None:  # resuming with automatic sizes: tasks of two chunks
+        size = 2 * chunk
     size = min(math.ceil(size / chunk) * chunk, math.ceil(n / chunk) * chunk)
     batches = plan_batches(done, chunk, size, tail=n_workers if client is not None else 0)
     if max_in_flight is None:
