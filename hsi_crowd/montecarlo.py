@@ -155,17 +155,30 @@ def _time_call(fn, study, index):
 #: the last warm-up timing, ``(fn, study, seconds)``: auto_batch_size reuses it instead of
 #: computing one more realization while the workers wait
 _WARM = [None]
+#: functions already called once in this process by warm_numba_cache (their kernels are
+#: compiled or loaded, so one call is a representative timing)
+_WARMED: set = set()
 
 
 def warm_numba_cache(fn, study, index: int = 0) -> float:
-    """Call ``fn(study, index)`` once in this process; return the seconds it took.
+    """Call ``fn(study, index)`` in this process; return the seconds of a warm call.
 
     Call it before starting workers: the first call compiles the Numba kernels into the
     on-disk cache, so the workers load them instead of all compiling at once (numba#4807).
-    For a function without kernels it is just one realization's worth of time.
+    The first call of ``fn`` in a process also pays for compiling or loading the kernels
+    (about 0.5 s even from a warm cache, against 0.2-0.5 s for a realization of the
+    shipped studies), so it is called a second time and that call is timed: the timing is
+    what :func:`auto_batch_size` sizes the tasks by, and a first-call timing made them two
+    to five times too short (0.2 s tasks instead of 1 s). For a function without kernels
+    it costs two realizations' worth of time.
     """
     seconds = _time_call(fn, study, index)
     log.info("warm-up call of %s took %.3f s", _qualname(fn), seconds)
+    key = _qualname(fn)
+    if key not in _WARMED:
+        _WARMED.add(key)
+        seconds = _time_call(fn, study, index)
+        log.info("second (warm) call took %.3f s", seconds)
     _WARM[0] = (fn, study, seconds)
     return seconds
 

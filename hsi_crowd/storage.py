@@ -18,17 +18,19 @@ hash of what determines the results, checked on resume), ``study_name``,
 ``history`` with one line per event. Only ``created`` and ``history`` differ between an
 interrupted-and-resumed study and an uninterrupted one.
 
-The template is created with ``to_zarr(compute=False)`` (metadata and coordinates only; the
-chunks of a variable come into existence when written). Batches are written with
-``region=`` over whole chunks, by one writer. zarr v3: ``consolidated=False`` throughout.
+The template (metadata and coordinates only; the chunks of a variable come into existence
+when written) is written with zarr as xarray's ``to_zarr(compute=False)`` would write it.
+Batches are region writes over whole chunks, by one writer. zarr v3: ``consolidated=False`` throughout.
 Unwritten realizations read as NaN (floats) or 0 (integers): ``done`` is the authority.
 """
 from __future__ import annotations
 
+import base64
 import hashlib
 import json
 import logging
 import os
+import struct
 from datetime import datetime, timezone
 
 import numpy as np
@@ -173,17 +175,6 @@ def create_store(path, study, schema: dict, chunk: int, *, realization_function:
     if stations.ndim != 1 or stations.size == 0 or not np.all(np.isfinite(stations)):
         raise ValueError(f"study.stations = {study.stations!r} m: need a non-empty 1-d sequence of finite positions")
 
-    data_vars = {}
-    for name, (dims, dtype, attrs) in {**schema, **_bookkeeping()}.items():
-        shape = (n,) + ((stations.size,) if dims else ())
-        fill = np.nan if dtype.kind == "f" else 0
-        # zero-stride views: no memory is allocated, and nothing of them is written
-        data = np.broadcast_to(np.asarray(fill, dtype=dtype), shape)
-        data_vars[name] = ((REALIZATION, *dims), data, attrs)
-    coords = {  # attributes from the package's registry of variables
-        REALIZATION: (REALIZATION, np.arange(n, dtype=np.int64), variables.attrs(REALIZATION)),
-        STATION: (STATION, stations, variables.attrs(STATION)),
-    }
     created = _now()
     attrs = {
         "title": f"hsi_crowd Monte Carlo study {study.name!r}",
@@ -197,13 +188,42 @@ def create_store(path, study, schema: dict, chunk: int, *, realization_function:
         "created": created,
         "history": f"{created} created by hsi_crowd {__version__} ({n} realizations)",
     }
-    template = xr.Dataset(data_vars, coords=coords, attrs=attrs)
-    # Lazy (chunked) variables: to_zarr(compute=False) writes their metadata only.
-    template = template.chunk({REALIZATION: chunk, STATION: -1})
-    encoding = {name: {"chunks": (chunk,) + (() if template[name].ndim == 1 else (stations.size,))}
-                for name in data_vars}
-    template.to_zarr(path, mode="w-", compute=False, consolidated=False, encoding=encoding)
+    # Written with zarr itself, as xarray's to_zarr(compute=False) of the lazy template
+    # would write it (same metadata, tested), but without building a Dask graph of every
+    # chunk: that took 0.3 s of the launching process's CPU for 1000 realizations (taken
+    # from the workers on 2 cores) and grew with the number of chunks.
+    group = zarr.open_group(path, mode="w-", zarr_format=3, attributes=attrs)
+    coords = {REALIZATION: np.arange(n, dtype=np.int64), STATION: stations}
+    for name, values in coords.items():
+        arr = group.create_array(name, shape=values.shape, chunks=values.shape, dtype=values.dtype,
+                                 fill_value=_fill(values.dtype), dimension_names=(name,),
+                                 attributes=_with_fill(variables.attrs(name), values.dtype))
+        arr[...] = values
+    for name, (dims, dtype, var_attrs) in {**schema, **_bookkeeping()}.items():
+        shape = (n,) + ((stations.size,) if dims else ())
+        # metadata only: a chunk comes into existence when its batch is written, and
+        # unwritten chunks read as the fill value (NaN for floats, 0 or False otherwise)
+        group.create_array(name, shape=shape, chunks=(chunk,) + shape[1:], dtype=dtype,
+                           fill_value=_fill(dtype), dimension_names=(REALIZATION, *dims),
+                           attributes=_with_fill(var_attrs, dtype))
     log.info("created store %s: %d realizations in chunks of %d", path, n, chunk)
+
+
+def _fill(dtype):
+    dtype = np.dtype(dtype)
+    return np.nan if dtype.kind == "f" else (False if dtype.kind == "b" else 0)
+
+
+def _with_fill(attrs: dict, dtype) -> dict:
+    """``attrs`` plus the ``_FillValue`` attribute xarray writes (and reads) for a float.
+
+    xarray encodes a float variable's NaN fill value in a zarr v3 store as the base64 of a
+    little-endian double, whatever the float's width (``"AAAAAAAA+H8="``); integers and
+    booleans get none.
+    """
+    if np.dtype(dtype).kind != "f":
+        return dict(attrs)
+    return {**attrs, "_FillValue": base64.standard_b64encode(struct.pack("<d", np.nan)).decode()}
 
 
 def _bookkeeping() -> dict:

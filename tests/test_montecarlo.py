@@ -154,15 +154,32 @@ def test_auto_batch_size_reuses_the_warm_up_timing(tmp_path):
     # the warm-up call's time is used, not a second realization computed while workers wait
     fn = FakeRealization(sleep=0.05, marker_dir=str(tmp_path))
     warm_numba_cache(fn, STUDY)
-    assert len(list(tmp_path.iterdir())) == 1
+    calls = len(list(tmp_path.iterdir()))  # 2 if this is the first FakeRealization warmed, else 1
+    assert calls in (1, 2)
     # 0.05 s per realization (slept; a loaded host adds a few ms): 0.2 s tasks of 4
     assert auto_batch_size(fn, STUDY, n_workers=1, target_seconds=0.2) == 4
-    assert len(list(tmp_path.iterdir())) == 1
+    assert len(list(tmp_path.iterdir())) == calls
     # another function (or study) is timed afresh
     other = FakeRealization(sleep=0.05, marker_dir=str(tmp_path / "other"))
     (tmp_path / "other").mkdir()
     auto_batch_size(other, STUDY, n_workers=1)
     assert len(list((tmp_path / "other").iterdir())) == 1
+
+
+def test_first_warm_up_in_a_process_times_a_second_call():
+    # The first call of a function in a process compiles or loads its kernels: timing it
+    # sized tasks 2-5x too short. The first warm-up calls twice and reports the warm call.
+    calls = []
+
+    def slow_first(study, index):
+        calls.append(index)
+        time.sleep(0.3 if len(calls) == 1 else 0.01)
+        return {}
+
+    assert warm_numba_cache(slow_first, STUDY) < 0.2  # the warm call (0.01 s plus host noise)
+    assert calls == [0, 0]
+    warm_numba_cache(slow_first, STUDY, index=3)  # already warm: one call only
+    assert calls == [0, 0, 3]
 
 
 def test_existing_store_is_never_overwritten(tmp_path):

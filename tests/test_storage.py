@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from hsi_crowd import __version__, storage
+from hsi_crowd import __version__, storage, variables
 from hsi_crowd._fake_realization import FAKE_SCHEMA, FakeStudy, fake_realization
 
 STUDY = FakeStudy(name="storage", n_realizations=10, root_seed=7, stations=(0.0, 10.0, 20.0))
@@ -53,6 +53,39 @@ def test_template(store):
     assert "created" in ds.attrs and "created by hsi_crowd" in ds.attrs["history"]
     assert storage.store_chunk(store) == CHUNK
     assert_self_describing(ds)
+
+
+def xarray_template(path, study, schema, chunk):
+    """The template as xarray's to_zarr(compute=False) writes it: the reference that
+    storage.create_store (which writes with zarr directly, for speed) must reproduce."""
+    n, stations = study.n_realizations, np.asarray(study.stations, dtype=np.float64)
+    data_vars = {}
+    for name, (dims, dtype, attrs) in {**storage.validate_schema(schema), **storage._bookkeeping()}.items():
+        shape = (n,) + ((stations.size,) if dims else ())
+        fill = np.nan if dtype.kind == "f" else 0
+        data_vars[name] = (("realization", *dims), np.broadcast_to(np.asarray(fill, dtype=dtype), shape), attrs)
+    coords = {"realization": ("realization", np.arange(n, dtype=np.int64), variables.attrs("realization")),
+              "station": ("station", stations, variables.attrs("station"))}
+    ours = json.load(open(path / "zarr.json"))["attributes"] if path.exists() else {}
+    template = xr.Dataset(data_vars, coords=coords, attrs=ours).chunk({"realization": chunk, "station": -1})
+    encoding = {name: {"chunks": (chunk,) + (() if template[name].ndim == 1 else (stations.size,))}
+                for name in data_vars}
+    template.to_zarr(path.parent / "reference.zarr", mode="w-", compute=False, consolidated=False,
+                     encoding=encoding)
+    return path.parent / "reference.zarr"
+
+
+def test_template_is_what_xarray_writes(store):
+    reference = xarray_template(store, STUDY, FAKE_SCHEMA, CHUNK)
+    files = sorted(p.relative_to(store) for p in store.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(reference) for p in reference.rglob("*") if p.is_file())
+    for f in files:  # every zarr.json (metadata, attributes) and the coordinates' chunks
+        a, b = (store / f).read_bytes(), (reference / f).read_bytes()
+        if f.name == "zarr.json":
+            a, b = json.loads(a), json.loads(b)
+        assert a == b, f
+    # and xarray reads the two alike, unwritten values as NaN / 0 / False
+    assert xr.open_zarr(store, consolidated=False).identical(xr.open_zarr(reference, consolidated=False))
 
 
 def test_never_overwrites(store):
