@@ -400,14 +400,13 @@ def run_study(
     else:
         if resume:
             log.info("no store at %s yet: starting the study", path)
-        if size is None:
-            # automatic: tasks of about a second, stored in half-task chunks so that the
-            # last tasks can be cut in two (see plan_batches)
+        if size is None:  # automatic: tasks of about a second
             size = auto_batch_size(fn, study, n_workers)
-            chunk = max(1, size // 2)
-        else:
-            chunk = size
-        chunk = min(chunk, n)
+        # One chunk per task: zarr costs this process about 3 ms of CPU per chunk and array
+        # written (14 arrays), which on 2 cores is taken from the workers. Half-task
+        # chunks let the last tasks be cut in two (plan_batches), but cost more in writes
+        # (45 against 17 ms per task) than they saved in waiting for the last task.
+        chunk = min(size, n)
         done = np.zeros(n, dtype=bool)
         create = functools.partial(storage.create_store, path, study, schema, chunk,
                                    realization_function=_qualname(fn))
@@ -512,9 +511,13 @@ def make_local_cluster(n_workers: int | None = None, *, env: dict | None = None,
     # is taken from the realizations: no statistical profiler sampling the workers every
     # 10 ms, memory checks every second instead of 0.1 s, system monitor every 2 s.
     # (Read when the cluster starts; the workers get the configuration from their nanny.)
+    # The event-loop monitor of every server (scheduler, nannies, workers) ticks every 20 ms
+    # by default; once a second still catches a blocked loop (it warns after 3 s) and cut
+    # the idle cluster's own CPU use from 9.7 % to 1.9 % of a core (parent 5.4 -> 1.0 %).
     with dask.config.set({"distributed.worker.profile.enabled": False,
                           "distributed.worker.memory.monitor-interval": "1s",
-                          "distributed.admin.system-monitor.interval": "2s"}):
+                          "distributed.admin.system-monitor.interval": "2s",
+                          "distributed.admin.tick.interval": "1s"}):
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                             env=worker_env, **kwargs)
 
