@@ -12,7 +12,7 @@ takes any *pool*:
 * any object with ``imap_unordered`` or ``map`` (``multiprocessing.Pool``, schwimmbad pools).
 
 A task is a batch of consecutive realization indices covering whole chunks of the zarr
-store. Its results come back to this process, the single writer, which writes them with
+store (the last few are cut into smaller pieces, see :func:`plan_batches`). Its results come back to this process, the single writer, which writes them with
 :class:`hsi_crowd.storage.BatchWriter` as soon as they arrive. A realization's values depend
 only on ``(study, index)``, so the store is bitwise the same whatever the batch size, the
 number of workers, the order of completion or how often the study was interrupted and resumed.
@@ -51,6 +51,7 @@ __all__ = [
     "plan_batches",
     "TARGET_TASK_SECONDS",
     "TASKS_PER_WORKER",
+    "TAIL_PIECES",
 ]
 
 log = logging.getLogger(__name__)
@@ -109,41 +110,58 @@ def _run_batch_bounds(fn, study, layout, bounds):
 # --------------------------------------------------------------------------------------
 # Planning
 # --------------------------------------------------------------------------------------
-def plan_batches(done: np.ndarray, chunk: int, batch_size: int, tail: int = 0) -> list[tuple[int, int]]:
-    """Batches ``(start, stop)`` covering every chunk that is not entirely done.
+#: With a client, the last batches (one per worker) are cut into this many pieces.
+TAIL_PIECES = 4
+
+
+def plan_batches(done: np.ndarray, chunk: int, batch_size: int, tail: int = 0,
+                 pieces: int = TAIL_PIECES) -> list[tuple[int, int]]:
+    """Batches ``(start, stop)`` covering every realization that is not done.
 
     Runs of consecutive unfinished chunks are cut into batches of ``batch_size`` (a multiple
-    of ``chunk``) realizations; each batch starts on a chunk boundary. The last ``tail``
-    batches are cut into single chunks, so that the workers run out of work together
-    (with tasks of a second, the wait for the last one was 6 % of a short study on 2
-    workers).
+    of ``chunk``) realizations, each starting on a chunk boundary; the unfinished
+    realizations of a partly done chunk (left by an interruption during the last pieces)
+    make batches of their own. The last ``tail`` batches are cut into up to ``pieces``
+    near-equal pieces each, so that the workers run out of work together: with whole
+    tasks of a second, one of 2 workers waited 0.25 s on average (0.9 s seen) for the
+    other's last task, 2-7 % of a 200-realization study. Pieces smaller than a chunk are
+    written as partial chunks (the single writer reads, merges and writes the chunk: 21
+    against 16 ms), which is why they are kept to the tail.
     """
     done = np.asarray(done, dtype=bool)
     n = done.size
     if batch_size % chunk:
         raise ValueError(f"batch_size = {batch_size} is not a multiple of the chunk size {chunk}")
-    n_chunks = math.ceil(n / chunk)
-    pending = []
-    for c in range(n_chunks):
-        block = done[c * chunk:(c + 1) * chunk]
-        if not block.all():
-            if block.any():
-                log.warning("chunk %d is partly done (%d of %d): recomputing all of it",
-                            c, block.sum(), block.size)
-            pending.append(c)
     per_batch = batch_size // chunk
-    batches, run = [], []
-    for c in pending:
+    batches, run = [], []  # run: consecutive whole unfinished chunks
+    for c in range(math.ceil(n / chunk)):
+        lo, hi = c * chunk, min((c + 1) * chunk, n)
+        block = done[lo:hi]
+        if block.all():
+            continue
+        if block.any():  # partly done: its unfinished stretches, alone
+            if run:
+                batches.append((run[0] * chunk, min((run[-1] + 1) * chunk, n)))
+                run = []
+            todo = np.flatnonzero(~block) + lo
+            for stretch in np.split(todo, np.flatnonzero(np.diff(todo) > 1) + 1):
+                batches.append((int(stretch[0]), int(stretch[-1]) + 1))
+            continue
         if run and (c != run[-1] + 1 or len(run) == per_batch):
-            batches.append(run)
+            batches.append((run[0] * chunk, min((run[-1] + 1) * chunk, n)))
             run = []
         run.append(c)
     if run:
-        batches.append(run)
-    if tail > 0:
+        batches.append((run[0] * chunk, min((run[-1] + 1) * chunk, n)))
+    if tail > 0 and pieces > 1:
         cut = max(0, len(batches) - int(tail))
-        batches = batches[:cut] + [[c] for r in batches[cut:] for c in r]
-    return [(r[0] * chunk, min((r[-1] + 1) * chunk, n)) for r in batches]
+        cut_up = []
+        for lo, hi in batches[cut:]:
+            k = min(int(pieces), hi - lo)
+            bounds = [lo + round(j * (hi - lo) / k) for j in range(k + 1)]
+            cut_up.extend(zip(bounds[:-1], bounds[1:]))
+        batches = batches[:cut] + cut_up
+    return [(int(a), int(b)) for a, b in batches]
 
 
 def _time_call(fn, study, index):

@@ -20,7 +20,8 @@ interrupted-and-resumed study and an uninterrupted one.
 
 The template (metadata and coordinates only; the chunks of a variable come into existence
 when written) is written with zarr as xarray's ``to_zarr(compute=False)`` would write it.
-Batches are region writes over whole chunks, by one writer. zarr v3: ``consolidated=False`` throughout.
+Batches are region writes, over whole chunks except for the last pieces of a study, by
+one writer. zarr v3: ``consolidated=False`` throughout.
 Unwritten realizations read as NaN (floats) or 0 (integers): ``done`` is the authority.
 """
 from __future__ import annotations
@@ -154,7 +155,7 @@ def create_store(path, study, schema: dict, chunk: int, *, realization_function:
     schema : dict
         ``name -> (dims, dtype, attrs)``, dims ``()`` or ``("station",)`` beyond ``realization``.
     chunk : int
-        Realizations per zarr chunk; every batch written must cover whole chunks.
+        Realizations per zarr chunk (one task's worth: writes cost per chunk).
     realization_function : str
         Dotted name of the realization function, recorded as provenance.
     """
@@ -297,10 +298,11 @@ class BatchWriter:
         """Write the results of realizations ``start .. start + m - 1`` and mark them done.
 
         ``results`` maps every data variable of the store except ``done`` to an array
-        whose leading axis has length ``m``. The region must cover whole chunks (the last
-        chunk may be short). The results are written first and ``done`` afterwards, so an
-        interruption between the two leaves the batch to be recomputed, never marked done
-        without its values.
+        whose leading axis has length ``m``. A region of whole chunks is written as such; one
+        that cuts a chunk (the last pieces of a study) updates that chunk, which is safe
+        because this is the only writer and it writes one batch at a time. The results are
+        written first and ``done`` afterwards, so an interruption between the two leaves
+        the batch to be recomputed, never marked done without its values.
         """
         if set(results) != set(self.arrays):
             raise ValueError(
@@ -313,8 +315,6 @@ class BatchWriter:
         stop = start + m
         if start < 0 or stop > self.n or m == 0:
             raise ValueError(f"write_batch: region {start}..{stop} outside 0..{self.n}")
-        if start % self.chunk or (stop % self.chunk and stop != self.n):
-            raise ValueError(f"write_batch: region {start}..{stop} is not aligned to chunks of {self.chunk}")
         values = []
         for name, value in results.items():
             arr = self.arrays[name]

@@ -118,7 +118,8 @@ def test_tasks_in_flight_are_bounded(tmp_path):
     with Pool(4) as pool:
         run_study(STUDY, FakeRealization(sleep=0.002), FAKE_SCHEMA, client=pool, store=tmp_path / "s.zarr",
                   batch_size=2, max_in_flight=2, progress=on_progress)
-    assert submitted[0] == written[0] == 15 and max(seen) == 2
+    # 15 tasks of 2, the last 4 (one per worker) cut in 2 pieces each
+    assert submitted[0] == written[0] == 19 and max(seen) == 2
 
 
 def test_plan_batches_cover_unfinished_chunks():
@@ -128,18 +129,33 @@ def test_plan_batches_cover_unfinished_chunks():
     assert plan_batches(done, 5, 10) == [(0, 5), (10, 20)]
     with pytest.raises(ValueError):
         plan_batches(done, 5, 7)
+    # a partly done chunk (interrupted among the last pieces): only what is missing
+    done = np.zeros(23, bool)
+    done[:12] = done[13:15] = True
+    assert plan_batches(done, 5, 10) == [(12, 13), (15, 23)]
 
 
-def test_plan_batches_cut_the_tail_into_single_chunks():
+def test_plan_batches_cut_the_tail_into_pieces():
     done = np.zeros(40, bool)
-    # 4 batches of 2 chunks; the last 2 batches become 4 single chunks
-    got = plan_batches(done, 5, 10, tail=2)
-    assert got == [(0, 10), (10, 20), (20, 25), (25, 30), (30, 35), (35, 40)]
-    # every realization exactly once, in order, on chunk boundaries
+    # 4 batches of 2 chunks of 5; the last 2 batches become 4 pieces each (sizes 2, 3, 2, 3)
+    got = plan_batches(done, 5, 10, tail=2, pieces=4)
+    assert got[:2] == [(0, 10), (10, 20)]
+    assert got[2:] == [(20, 22), (22, 25), (25, 28), (28, 30), (30, 32), (32, 35), (35, 38), (38, 40)]
+    # every realization exactly once, in order
     idx = np.concatenate([np.arange(a, b) for a, b in got])
-    assert np.array_equal(idx, np.arange(40)) and all(a % 5 == 0 for a, _ in got)
-    # more tail batches than batches: all single chunks
-    assert plan_batches(done, 5, 10, tail=9) == [(i, i + 5) for i in range(0, 40, 5)]
+    assert np.array_equal(idx, np.arange(40))
+    # more tail batches than batches: all cut; never pieces of less than one realization
+    assert plan_batches(np.zeros(6, bool), 3, 3, tail=9, pieces=4) == [(i, i + 1) for i in range(6)]
+    assert plan_batches(done, 5, 10, tail=2, pieces=1) == [(0, 10), (10, 20), (20, 30), (30, 40)]
+
+
+def test_tail_pieces_give_the_store_of_whole_tasks(tmp_path):
+    # pieces that cut chunks, finishing in any order, write the same store as one serial run
+    reference = run_study(STUDY, fake_realization, FAKE_SCHEMA, store=tmp_path / "serial.zarr", batch_size=10)
+    with concurrent.futures.ThreadPoolExecutor(3) as pool:
+        ds = run_study(STUDY, FakeRealization(sleep=0.001, jitter=0.02), FAKE_SCHEMA, client=pool,
+                       store=tmp_path / "pieces.zarr", batch_size=10)
+    assert_same_store(ds, reference)
 
 
 def test_auto_batch_size_and_warm_up():

@@ -108,11 +108,18 @@ def test_region_writes_and_done(store):
     assert np.isnan(ds.peak_acceleration[:4]).all()
 
 
-@pytest.mark.parametrize("start, stop", [(2, 6), (4, 6)])
-def test_misaligned_region_refused(store, start, stop):
-    with pytest.raises(ValueError, match="aligned"):
+def test_pieces_of_chunks_keep_their_neighbours(store):
+    # the last pieces of a study cut chunks (of 4): each write updates only its own
+    # realizations, whatever was written before in the same chunk
+    for start, stop in [(5, 6), (2, 5), (8, 10), (0, 2), (6, 8)]:
         storage.write_batch(store, start, batch_results(STUDY, start, stop))
-    assert not storage.completed(store).any()
+        if start == 2:  # a piece across a chunk boundary, next to an unwritten one
+            assert storage.completed(store).tolist() == [False] * 2 + [True] * 4 + [False] * 4
+    assert storage.completed(store).all()
+    ds = storage.open_store(store)
+    whole = batch_results(STUDY, 0, 10)
+    for name in whole:
+        np.testing.assert_array_equal(ds[name].values, whole[name], err_msg=name)
 
 
 def test_incomplete_results_refused(store):
