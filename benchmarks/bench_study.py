@@ -2,16 +2,18 @@
 
 The hardware limit is measured in the same run: the same realizations computed by one
 plain process, and split over two plain independent processes (no Dask, no storage).
-On these 2-vCPU machines two processes have given only 1.4-1.7x one, so that, not 2x,
-is the bar. Prints the speed-ups, the efficiency against the limit and the Dask plus
-storage overhead; then (``--full``) the wall time of the 1000-realization Sétra class III
-study (120 s window), or its estimate from the measured rate.
+On these 2-vCPU machines two processes have given 1.4-2.0x one, so that, not 2x, is the
+bar. Prints the speed-ups, the efficiency against the limit and the Dask plus storage
+overhead; then (``--full``) the wall time of the 1000-realization Sétra class III study
+(120 s window), or its estimate from the measured rate.
 
-    python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--blocks 2] [--full]
+    python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--rounds 2] [--full]
 
-The host's speed drifts (other tenants), so the realizations are split into ``--blocks``
-blocks; each block runs the four configurations (1 plain process, 2 plain processes, 1 and
-2 Dask workers) back to back in a rotated order, and the times are summed over the blocks.
+The host's speed drifts (other tenants) by up to 1.5x within minutes. Every round runs
+the whole study in the four configurations (1 plain process, 2 plain processes, 1 and 2
+Dask workers), in forward order in even rounds and backward in odd ones (ABBA: a linear
+drift falls on all four alike), and the times are summed over the rounds. Each Dask run
+is a whole study, tail included, as a user would run it.
 """
 import argparse
 import logging
@@ -70,8 +72,8 @@ def main():
     ap.add_argument("--realizations", type=int, default=200)
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--full", action="store_true", help="also run the 1000-realization Setra III study")
-    ap.add_argument("--blocks", type=int, default=2,
-                    help="interleaved blocks of realizations (all four configurations per block)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="rounds of the whole study in all four configurations (ABBA order)")
     a = ap.parse_args()
     from distributed import Client
 
@@ -82,17 +84,13 @@ def main():
     n = a.realizations
     tmp = tempfile.mkdtemp()
     print(f"nproc {os.cpu_count()}, load {os.getloadavg()[0]:.2f}; {n} realizations, {a.duration:g} s window, "
-          f"{a.blocks} interleaved blocks")
+          f"{a.rounds} rounds")
     print(host_probe.describe(host_probe.scalar_flops()))
 
-    def block_study(b, m):
-        # each block is a study of its own (root seed 1 + b), so that every configuration
-        # runs exactly the same realizations within a block
-        path = os.path.join(tmp, f"bench{b}.toml")
-        with open(path, "w") as f:
-            f.write(TOML.format(n=m, store=os.path.join(tmp, f"s{b}.zarr"), duration=a.duration)
-                    .replace("root_seed = 1", f"root_seed = {1 + b}"))
-        return path, load_study(path)
+    path = os.path.join(tmp, "bench.toml")
+    with open(path, "w") as f:
+        f.write(TOML.format(n=n, store=os.path.join(tmp, "unused.zarr"), duration=a.duration))
+    st = load_study(path)
 
     class Grab(logging.Handler):
         # run_study's closing log line: (name, n, wall, rate, busy %, task-seconds, workers, CPU-s)
@@ -120,31 +118,28 @@ def main():
         u[2] += Grab.last[7]
         return wall
 
-    # The host's speed drifts by up to ~1.6x over minutes (shared machine): the
-    # realizations are split into blocks, every block runs all four configurations back
-    # to back (in a rotated order), and the times are summed over the blocks, so that a
-    # slow spell falls on all four alike.
     names = ["plain1", "plain2", "dask1", "dask2"]
     total = dict.fromkeys(names, 0.0)
-    sizes = [n // a.blocks + (1 if b < n % a.blocks else 0) for b in range(a.blocks)]
-    for b, m in enumerate(sizes):
-        path, st = block_study(b, m)
-        warm_numba_cache(run_realization, st)
-        runs = {
-            "plain1": lambda: plain(path, [(0, m)])[1][0],
-            "plain2": lambda: max(plain(path, [(0, m // 2), (m // 2, m)])[1]),
-            "dask1": lambda: dask_run(st, 1, b),
-            "dask2": lambda: dask_run(st, 2, b),
-        }
-        order = names[b % 4:] + names[:b % 4]
-        times = {k: runs[k]() for k in order}
+    warm_numba_cache(run_realization, st)
+    runs = {
+        "plain1": lambda: plain(path, [(0, n)])[1][0],
+        "plain2": lambda: max(plain(path, [(0, n // 2), (n // 2, n)])[1]),
+        "dask1": lambda r: dask_run(st, 1, r),
+        "dask2": lambda r: dask_run(st, 2, r),
+    }
+    for r in range(a.rounds):
+        order = names if r % 2 == 0 else names[::-1]
+        times = {k: (runs[k](r) if k.startswith("dask") else runs[k]()) for k in order}
         for k in names:
             total[k] += times[k]
-        print(f"block {b + 1} ({m} realizations): " + ", ".join(f"{k} {times[k]:.1f} s" for k in names), flush=True)
+        ratio = (times["dask1"] / times["dask2"]) / (times["plain1"] / times["plain2"])
+        print(f"round {r + 1} ({'forward' if r % 2 == 0 else 'backward'}): "
+              + ", ".join(f"{k} {times[k]:.1f} s" for k in names)
+              + f"; Dask speed-up against the limit {ratio:.1%}", flush=True)
     p1, p2 = total["plain1"], total["plain2"]
     res = {1: total["dask1"], 2: total["dask2"]}
     limit = p1 / p2
-    print(f"summed over the blocks: plain 1 process {p1:.1f} s; 2 processes {p2:.1f} s (slower of the two) "
+    print(f"summed over the rounds: plain 1 process {p1:.1f} s; 2 processes {p2:.1f} s (slower of the two) "
           f"-> hardware limit {limit:.2f}x")
     for workers in (1, 2):
         print(f"dask {workers} worker(s): {res[workers]:.1f} s")
@@ -157,6 +152,16 @@ def main():
         print(f"dask {workers} worker(s), same clock: workers busy {task_s / (workers * wall):.1%} of the time "
               f"(idle share = Dask + storage overhead {1 - task_s / (workers * wall):.1%}); the launching "
               f"process (scheduler, client, writer) used {cpu_s / wall:.1%} of one core")
+    busy = {w: task_s / (w * wall) for w, (wall, task_s, _cpu) in usage.items()}
+    # If a realization costs a worker what it costs a plain process under the same
+    # concurrency, the speed-up against the limit is busy(2) / busy(1): measured on one
+    # clock per run, so immune to the drift that makes the ratio of sums above swing by
+    # +-15 % from round to round. The per-realization seconds below check the premise
+    # (they do drift: compare them within a round).
+    print(f"same-clock estimate of the speed-up against the limit: busy(2) / busy(1) = {busy[2] / busy[1]:.1%}")
+    per = 1.0 / (a.rounds * n)
+    print(f"seconds per realization: plain 1 process {p1 * per:.4f}, Dask 1 worker {usage[1][1] * per:.4f} "
+          f"(inside tasks); plain 2 processes {2 * p2 * per:.4f}, Dask 2 workers {usage[2][1] * per:.4f}")
     print(host_probe.describe(host_probe.scalar_flops()) + " (at the end)")
     rate = n / res[2]
     if a.full:
