@@ -337,11 +337,15 @@ def _write_all(writes) -> None:
     28 ms of CPU per batch (14 arrays). Falls back to one write after another where the
     asynchronous interface is not there.
     """
+    coros = []
     try:
         from zarr.core.sync import sync
 
-        coros = [arr._async_array.setitem(region, value) for arr, region, value in writes]
-    except (ImportError, AttributeError):
+        for arr, region, value in writes:
+            coros.append(arr._async_array.setitem(region, value))
+    except (ImportError, AttributeError, TypeError):  # another zarr: the public interface
+        for coro in coros:
+            coro.close()
         for arr, region, value in writes:
             arr[region] = value
         return

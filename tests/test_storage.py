@@ -122,6 +122,28 @@ def test_pieces_of_chunks_keep_their_neighbours(store):
         np.testing.assert_array_equal(ds[name].values, whole[name], err_msg=name)
 
 
+def test_writes_without_zarrs_asynchronous_interface(store, tmp_path):
+    # BatchWriter hands zarr all variables at once through its asynchronous interface;
+    # where that is missing it writes them one after another, to the same store
+    gathered = tmp_path / "gathered.zarr"
+    storage.create_store(gathered, STUDY, FAKE_SCHEMA, CHUNK)
+    storage.write_batch(gathered, 0, batch_results(STUDY, 0, 6))
+    class Plain:  # a zarr array seen without its asynchronous side
+        def __init__(self, arr):
+            self.arr, self.dtype, self.shape = arr, arr.dtype, arr.shape
+
+        def __setitem__(self, region, value):
+            self.arr[region] = value
+
+    writer = storage.BatchWriter(store)
+    writer.arrays = {name: Plain(arr) for name, arr in writer.arrays.items()}
+    writer.write(0, batch_results(STUDY, 0, 6))
+    a, b = storage.open_store(store).load(), storage.open_store(gathered).load()
+    for name in a.data_vars:
+        assert a[name].values.tobytes() == b[name].values.tobytes(), name
+    assert storage.completed(store).tolist() == [True] * 6 + [False] * 4
+
+
 def test_incomplete_results_refused(store):
     results = batch_results(STUDY, 0, 4)
     del results["control_energy"]
