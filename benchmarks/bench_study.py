@@ -5,7 +5,7 @@ plain process, and split over two plain independent processes (no Dask, no stora
 On these 2-vCPU machines two processes have given 1.4-2.0x one, so that, not 2x, is the
 bar. Prints the speed-ups, the efficiency against the limit and the Dask plus storage
 overhead; then (``--full``) the wall time of the 1000-realization Sétra class III study
-(120 s window), or its estimate from the measured rate.
+(120 s window).
 
     python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--rounds 2] [--full]
 
@@ -173,8 +173,10 @@ def main():
             run_study(st3, run_realization, SCHEMA, client=client, progress=True)
             print(f"Setra III, 1000 realizations, 120 s window, 2 workers: {time.perf_counter() - t0:.0f} s")
     else:
-        print(f"estimate for 1000 realizations of a 120 s window: {1000 / rate * 120.0 / a.duration:.0f} s "
-              f"(measured rate scaled by window length; run with --full to measure)")
+        # (no extrapolation to the 120 s window: a realization's cost grows with the window
+        # and with the crowd on the deck, which grows with it, so roughly as its square)
+        print(f"{rate:.1f} realizations per second on 2 workers; run with --full to time the "
+              f"1000-realization Setra III study itself")
 
 
 if __name__ == "__main__":
