@@ -8,6 +8,10 @@ overhead; then (``--full``) the wall time of the 1000-realization Sétra class I
 (120 s window).
 
     python benchmarks/bench_study.py [--realizations 200] [--duration 30] [--rounds 2] [--full]
+    python benchmarks/bench_study.py --study pipelines/study_setra_III.toml   # its window, tasks
+
+``--study`` measures the scaling on a study file's own bridge, crowd, window and task
+size (its first ``--realizations`` realizations) instead of the generated 30 s study.
 
 The host's speed drifts (other tenants) by up to 1.5x within minutes. Every round runs
 the whole study in the four configurations (1 plain process, 2 plain processes, 1 and 2
@@ -71,6 +75,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--realizations", type=int, default=200)
     ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--study", default=None, help="a study file to measure instead of the generated one")
     ap.add_argument("--full", action="store_true", help="also run the 1000-realization Setra III study")
     ap.add_argument("--rounds", type=int, default=2,
                     help="rounds of the whole study in all four configurations (ABBA order)")
@@ -83,14 +88,18 @@ def main():
 
     n = a.realizations
     tmp = tempfile.mkdtemp()
-    print(f"nproc {os.cpu_count()}, load {os.getloadavg()[0]:.2f}; {n} realizations, {a.duration:g} s window, "
-          f"{a.rounds} rounds")
+    what = f"study {a.study}" if a.study else f"{a.duration:g} s window"
+    print(f"nproc {os.cpu_count()}, load {os.getloadavg()[0]:.2f}; {n} realizations, {what}, {a.rounds} rounds")
     print(host_probe.describe(host_probe.scalar_flops()))
 
-    path = os.path.join(tmp, "bench.toml")
-    with open(path, "w") as f:
-        f.write(TOML.format(n=n, store=os.path.join(tmp, "unused.zarr"), duration=a.duration))
-    st = load_study(path)
+    if a.study:  # a realization depends on (study, index) only, not on the count
+        path = os.path.abspath(a.study)
+        st = load_study(path).with_overrides(n_realizations=n, store=os.path.join(tmp, "unused.zarr"))
+    else:
+        path = os.path.join(tmp, "bench.toml")
+        with open(path, "w") as f:
+            f.write(TOML.format(n=n, store=os.path.join(tmp, "unused.zarr"), duration=a.duration))
+        st = load_study(path)
 
     class Grab(logging.Handler):
         # run_study's closing log line: (name, n, wall, rate, busy %, task-seconds, workers, CPU-s)
