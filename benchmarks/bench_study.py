@@ -131,14 +131,14 @@ def main():
     total = dict.fromkeys(names, 0.0)
     warm_numba_cache(run_realization, st)
     runs = {
-        "plain1": lambda: plain(path, [(0, n)])[1][0],
-        "plain2": lambda: max(plain(path, [(0, n // 2), (n // 2, n)])[1]),
+        "plain1": lambda r: plain(path, [(0, n)])[1][0],
+        "plain2": lambda r: max(plain(path, [(0, n // 2), (n // 2, n)])[1]),
         "dask1": lambda r: dask_run(st, 1, r),
         "dask2": lambda r: dask_run(st, 2, r),
     }
     for r in range(a.rounds):
         order = names if r % 2 == 0 else names[::-1]
-        times = {k: (runs[k](r) if k.startswith("dask") else runs[k]()) for k in order}
+        times = {k: runs[k](r) for k in order}
         for k in names:
             total[k] += times[k]
         ratio = (times["dask1"] / times["dask2"]) / (times["plain1"] / times["plain2"])
@@ -156,12 +156,12 @@ def main():
     print(f"speed-up 2 vs 1 workers: {speedup:.2f}x; against the limit: {speedup / limit:.1%}")
     print(f"dask + storage overhead on 2 workers vs 2 plain processes: {(res[2] - p2) / res[2]:.1%} of the time")
     print(f"dask + storage overhead on 1 worker vs 1 plain process: {(res[1] - p1) / res[1]:.1%} of the time")
-    for workers, (wall, task_s, cpu_s) in usage.items():
-        # measured on one clock, so immune to the host's drift
-        print(f"dask {workers} worker(s), same clock: workers busy {task_s / (workers * wall):.1%} of the time "
-              f"(idle share = Dask + storage overhead {1 - task_s / (workers * wall):.1%}); the launching "
-              f"process (scheduler, client, writer) used {cpu_s / wall:.1%} of one core")
     busy = {w: task_s / (w * wall) for w, (wall, task_s, _cpu) in usage.items()}
+    for workers, (wall, _task_s, cpu_s) in usage.items():
+        # measured on one clock, so immune to the host's drift
+        print(f"dask {workers} worker(s), same clock: workers busy {busy[workers]:.1%} of the time "
+              f"(idle share = Dask + storage overhead {1 - busy[workers]:.1%}); the launching "
+              f"process (scheduler, client, writer) used {cpu_s / wall:.1%} of one core")
     # If a realization costs a worker what it costs a plain process under the same
     # concurrency, the speed-up against the limit is busy(2) / busy(1): measured on one
     # clock per run, so immune to the drift that makes the ratio of sums above swing by

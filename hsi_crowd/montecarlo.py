@@ -12,7 +12,8 @@ takes any *pool*:
 * any object with ``imap_unordered`` or ``map`` (``multiprocessing.Pool``, schwimmbad pools).
 
 A task is a batch of consecutive realization indices covering whole chunks of the zarr
-store (the last few are cut into smaller pieces, see :func:`plan_batches`). Its results come back to this process, the single writer, which writes them with
+store (the last few are cut into smaller pieces, see :func:`plan_batches`). Its results
+come back to this process, the single writer, which writes them with
 :class:`hsi_crowd.storage.BatchWriter` as soon as they arrive. A realization's values depend
 only on ``(study, index)``, so the store is bitwise the same whatever the batch size, the
 number of workers, the order of completion or how often the study was interrupted and resumed.
@@ -134,25 +135,27 @@ def plan_batches(done: np.ndarray, chunk: int, batch_size: int, tail: int = 0,
         raise ValueError(f"batch_size = {batch_size} is not a multiple of the chunk size {chunk}")
     per_batch = batch_size // chunk
     batches, run = [], []  # run: consecutive whole unfinished chunks
+
+    def flush():
+        if run:
+            batches.append((run[0] * chunk, min((run[-1] + 1) * chunk, n)))
+            run.clear()
+
     for c in range(math.ceil(n / chunk)):
         lo, hi = c * chunk, min((c + 1) * chunk, n)
         block = done[lo:hi]
         if block.all():
             continue
         if block.any():  # partly done: its unfinished stretches, alone
-            if run:
-                batches.append((run[0] * chunk, min((run[-1] + 1) * chunk, n)))
-                run = []
+            flush()
             todo = np.flatnonzero(~block) + lo
             for stretch in np.split(todo, np.flatnonzero(np.diff(todo) > 1) + 1):
                 batches.append((int(stretch[0]), int(stretch[-1]) + 1))
             continue
         if run and (c != run[-1] + 1 or len(run) == per_batch):
-            batches.append((run[0] * chunk, min((run[-1] + 1) * chunk, n)))
-            run = []
+            flush()
         run.append(c)
-    if run:
-        batches.append((run[0] * chunk, min((run[-1] + 1) * chunk, n)))
+    flush()
     if tail > 0 and pieces > 1:
         cut = max(0, len(batches) - int(tail))
         cut_up = []
@@ -190,9 +193,9 @@ def warm_numba_cache(fn, study, index: int = 0) -> float:
     to five times too short (0.2 s tasks instead of 1 s). For a function without kernels
     it costs two realizations' worth of time.
     """
-    seconds = _time_call(fn, study, index)
-    log.info("warm-up call of %s took %.3f s", _qualname(fn), seconds)
     key = _qualname(fn)
+    seconds = _time_call(fn, study, index)
+    log.info("warm-up call of %s took %.3f s", key, seconds)
     if key not in _WARMED:
         _WARMED.add(key)
         seconds = _time_call(fn, study, index)
@@ -383,8 +386,9 @@ def run_study(
         schema): finished realizations are kept, the others run. Without a store, start.
     batch_size : int, optional
         Realizations per task; default ``study.batch_size``, else the store's chunk size,
-        else sized automatically (:func:`auto_batch_size`, two calls of ``fn`` here). A new
-        store is chunked by it; on resume it is rounded up to a multiple of the chunk.
+        else sized automatically (:func:`auto_batch_size`: the warm-up's timing, else one or
+        two calls of ``fn`` here). A new store is chunked by it; on resume it is rounded
+        up to a multiple of the chunk.
     progress : None, bool or callable
         ``True``: a tqdm bar (realizations done, rate, time left); a callable is called as
         ``progress(n_done, n_total)`` after every batch written.

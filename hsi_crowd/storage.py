@@ -288,7 +288,7 @@ class BatchWriter:
         self.path = os.fspath(path)
         arrays = dict(_group(self.path, mode="r+").arrays())
         self.done = arrays["done"]
-        self.n, self.chunk = self.done.shape[0], self.done.chunks[0]
+        self.n = self.done.shape[0]
         # derived variables added after the study (e.g. the comfort class written by
         # assessment) carry a "derived" attribute and are not part of a batch
         self.arrays = {name: arr for name, arr in arrays.items()

@@ -17,7 +17,7 @@ import pytest
 import xarray as xr
 
 import hsi_crowd
-from hsi_crowd import storage
+from hsi_crowd import montecarlo, storage
 from hsi_crowd._fake_realization import (
     FAKE_SCHEMA, MARKER_ENV, FakeRealization, FakeStudy, count_calls, fake_realization,
 )
@@ -169,9 +169,9 @@ def test_auto_batch_size_and_warm_up():
 def test_auto_batch_size_reuses_the_warm_up_timing(tmp_path):
     # the warm-up call's time is used, not a second realization computed while workers wait
     fn = FakeRealization(sleep=0.05, marker_dir=str(tmp_path))
+    calls = 1 if montecarlo._qualname(fn) in montecarlo._WARMED else 2  # a first warm-up calls twice
     warm_numba_cache(fn, STUDY)
-    calls = len(list(tmp_path.iterdir()))  # 2 if this is the first FakeRealization warmed, else 1
-    assert calls in (1, 2)
+    assert len(list(tmp_path.iterdir())) == calls
     # 0.05 s per realization (slept; a loaded host adds a few ms): 0.2 s tasks of 4
     assert auto_batch_size(fn, STUDY, n_workers=1, target_seconds=0.2) == 4
     assert len(list(tmp_path.iterdir())) == calls

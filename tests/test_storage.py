@@ -128,6 +128,7 @@ def test_writes_without_zarrs_asynchronous_interface(store, tmp_path):
     gathered = tmp_path / "gathered.zarr"
     storage.create_store(gathered, STUDY, FAKE_SCHEMA, CHUNK)
     storage.write_batch(gathered, 0, batch_results(STUDY, 0, 6))
+
     class Plain:  # a zarr array seen without its asynchronous side
         def __init__(self, arr):
             self.arr, self.dtype, self.shape = arr, arr.dtype, arr.shape
