@@ -433,8 +433,8 @@ def run_study(
         create = functools.partial(storage.create_store, path, study, schema, chunk,
                                    realization_function=_qualname(fn))
 
-    if size is None:  # resuming with automatic sizes: tasks of two chunks
-        size = 2 * chunk
+    if size is None:  # resuming with automatic sizes: one chunk per task, as it was created
+        size = chunk
     size = min(math.ceil(size / chunk) * chunk, math.ceil(n / chunk) * chunk)
     batches = plan_batches(done, chunk, size, tail=n_workers if client is not None else 0)
     if max_in_flight is None:
