@@ -81,9 +81,12 @@ and holds it over the step (a zero-order hold); ``CTRL_CONTINUOUS`` uses its
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array
 
-G = 9.81  # [m/s^2] gravitational acceleration used throughout
+from hsi_crowd.constants import G  # noqa: E402  [m/s^2] (absolute: kernel copies load from files)
 
 # ----------------------------------------------------------------------------------
 # Section 1: layout
@@ -230,14 +233,58 @@ PF_LEAD, PF_TRAIL = 0, 1
 # Section 2: numba-accelerated functions
 # ----------------------------------------------------------------------------------
 # Hot code is compiled with the NumPy error model (no zero-division checks: they stop
-# the vectoriser) and with FMA contraction. Helpers called in the time loop take
-# scalars only (LLVM inlines them; passing arrays to a non-inlined jitted function
-# costs reference counting per array and call).
-_FM = {"contract"}
-# the time loop may also reassociate sums: the modal loads summed over the walkers are
-# then vectorised reductions (the order is fixed for a given number of walkers, so
-# results stay deterministic)
-_FM_STEPS = {"contract", "reassoc"}
+# the vectoriser). Helpers called in the time loop take scalars only (LLVM inlines them;
+# passing arrays to a non-inlined jitted function costs reference counting per array and
+# call).
+#
+# Fast-math, and where it may be used. A kernel loaded from Numba's cache must compute
+# bitwise what the same kernel compiled in the process computes (serial = Dask, reruns of
+# a realization). With FMA contraction or reassociation that fails for code the gait
+# search executes: find_gaits -> apex_map -> run -> _steps is compiled into find_gaits'
+# own library, and the copy a freshly compiling process executes is not optimised like
+# the copy written to the cache, so that gaits differed by 4e-10 m between the two
+# (measured: kernels with contraction in the walker's leaf functions). The gait search
+# runs one walker on rigid ground, so code it executes is compiled without fast-math
+# (_FM_WALKER: _steps, _legs, _f_continuous, the event search); code it never executes keeps
+# FMA contraction (_FM_CROWD): the deck's modes (it has none), the crowd's vectorised stage
+# evaluation (n >= _NVEC, through _legs_crowd, the same physics as _legs) and the
+# walker-by-walker event repair (n >= REPAIR_FROM); the modal-load reduction over a crowd
+# also reassociates (_FM_SUM). Runs of crowds start only from Python, and those agree
+# between compiled and cached kernels with fast-math too (measured). Two flavours of the
+# whole of _steps (strict for one walker, fast-math for crowds) gave no measurable speed
+# and 2.6x the compile time. tests/test_study_real.py checks cached = compiled, gait
+# tables included.
+_FM_WALKER = set()
+_FM_CROWD = {"contract"}
+_FM_SUM = {"contract", "reassoc"}
+
+
+@intrinsic
+def _unowned(typingctx, arr):
+    """The same array without an owner (its meminfo NULL): no reference counting on it or
+    on the views taken from it.
+
+    Every view of an array (a row ``WS[WS_U]``, an array passed into an inlined block)
+    holds a reference, counted by atomic increments and decrements that LLVM cannot
+    remove where a view's lifetime ends in several branches: in the time loop that cost
+    more than the arithmetic (measured: 4-6x the whole step). The work arrays of a grid
+    step are therefore used through unowned copies of themselves, taken once on entry of
+    :func:`_steps` and :func:`_repair`, whose owners (the caller's arrays) outlive them;
+    an unowned array must never be returned or stored.
+    """
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        src = make_array(arr)(context, builder, value=args[0])
+        dst = make_array(arr)(context, builder)
+        for name in ("nitems", "itemsize", "data", "shape", "strides"):
+            setattr(dst, name, getattr(src, name))
+        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+        dst.parent = cgutils.get_null_value(dst.parent.type)
+        return dst._getvalue()
+
+    return arr(arr), codegen
 
 
 @njit(cache=True, nogil=True)
@@ -310,8 +357,8 @@ def shapes_at(x, nm, kind, tab, span, out):
 
 # ---- scalar helpers of the time loop ---------------------------------------------
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
-def _legs(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden):
+@njit(cache=True, nogil=True, inline="always")
+def _legs_body(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden):
     """Both legs of one walker, branch-free: ds = 1 in double support, 0 in single.
 
     The leading leg (foot xl, deck wl, wdl there) is always in contact; the trailing
@@ -354,7 +401,19 @@ def _legs(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden):
     return fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
+def _legs(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden):
+    """:func:`_legs_body` without fast-math (the walker path; see _FM_WALKER)."""
+    return _legs_body(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
+def _legs_crowd(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden):
+    """:func:`_legs_body` with FMA contraction, for code only crowds execute (_FM_CROWD)."""
+    return _legs_body(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
 def _f_continuous(pdiss, pdeck, ud):
     """Continuous-time control force (the dt -> 0 limit of paper eq. 5): the power the
     dampers dissipate minus the power the legs put into the deck, over u' [N]; 0 when the
@@ -536,7 +595,7 @@ _EV_SLIP = 1e-8  # [m] an event function this far below zero at an interval star
 # by the difference of that walker's two load histories, integrated by RK4 on the
 # (linear, uncoupled) modal equations. See the module docstring for the error.
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _deck_coeffs(DK, Y0, V0, A0, Y1, V1, A1, h, nm):
     """Coefficients c0..c5 (rows DK_HERMITE..) of each mode's quintic Hermite interpolant in the
     step fraction."""
@@ -556,7 +615,7 @@ def _deck_coeffs(DK, Y0, V0, A0, Y1, V1, A1, h, nm):
         DK[DK_HERMITE + 5, i] = 6.0 * p - 3.0 * v + 0.5 * ac
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _deck_at(DK, th, h, nm, rY, rV, rA):
     """The deck's interpolant at step fraction th: modal displacements, velocities and
     (rA >= 0) accelerations into rows rY, rV, rA of DK."""
@@ -572,7 +631,7 @@ def _deck_at(DK, th, h, nm, rY, rV, rA):
             DK[rA, i] = (2.0 * c2 + th * (6.0 * c3 + th * (12.0 * c4 + th * 20.0 * c5))) / (h * h)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
     """Derivatives and leg outputs of walker (slot) a at a state, the deck's modal
     displacements and velocities in rows rY, rV of DK: (u'', z'', P_lead, P_trail,
@@ -590,7 +649,7 @@ def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
         wdl += p * v
         wt += q * y
         wdt += q * v
-    fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
+    fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
         u, z, ud, zd, WS[WS_XL, a], wl, wdl, WS[WS_XT, a], wt, wdt,
         WS[WS_K, a], WS[WS_L0, a], WS[WS_C, a], WS[WS_DS, a], WS[WS_LTD, a], WS[WS_IDEN, a])
     fcv = _f_continuous(pdiss, pdeck, ud) if cont else WS[WS_FC, a]
@@ -598,7 +657,7 @@ def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
     return (fx + fcv) * im, fz * im - G, plz, ptz, L, Lt, espr, fcv
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _rk4_loads(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
     """The RK4 stages 2-4 of a step of length hs of walker a alone, from (u, z, u', z')
     with first stage (ku, kz), the deck at the second/third and fourth stages read from
@@ -628,14 +687,14 @@ def _rk4_loads(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
     PF[PF_TRAIL, 3] = pt
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _modal_acc(q, m, xi, om, y, v):
     """Acceleration of one mode (modal mass m, damping ratio xi, circular frequency om)
     under the modal load q at displacement y and velocity v."""
     return q / m - 2.0 * xi * om * v - om * om * y
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _rk4_modal_load(DK, rY, rV, a, PL, PT, PF, hs, om, xi, Mm, nm):
     """One RK4 step of length hs of the modal equations (rows rY, rV of DK) under the
     load of walker a alone, its vertical leg loads at the four stages in PF."""
@@ -717,74 +776,13 @@ def _switch(a, ev, tt, u, z, WS, PL, PT, PD, PI, act, EVLOG, C, Yd, nm, kind, ta
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _screen1(a, gait_mode, h, WS, PD, act, u0, z0, ud0, zd0, k0u, k0z, u1, z1, ud1, zd1, k1u, k1z, lt1,
-             Y0, V0, A0, Y1, V1, A1, yth, wk, nm, kind, tab, span, PT):
-    """Event of walker (slot) a in an interval of length h from its states, first
-    derivatives and the deck at both ends (lt1: trailing-leg length at the end):
-    (kind, fraction, slope dg/dfraction), kind -1 if its event function does not
-    cross from > 0 to <= 0; fraction 0 if it starts just below zero (within _EV_SLIP)."""
-    l0 = WS[WS_L0, a]
-    sn = WS[WS_SIN, a]
-    cs = WS[WS_COS, a]
-    xf = 0.0
-    g0 = 1.0
-    if WS[WS_DS, a] == 0.0:
-        if gait_mode and PD[A_NTD, act[a]] >= 1.0:
-            ev = EV_VLO
-            xf = WS[WS_XL, a]
-            if xf - u1 > 0.0 or xf - u0 <= 0.0:
-                return -1, 0.0, 0.0
-        else:
-            if zd1 >= 0.0:
-                return -1, 0.0, 0.0
-            ev = EV_TD
-            if z1 - l0 * sn - _w_at(u1 + l0 * cs, Y1, nm, kind, tab, span) > 0.0:
-                return -1, 0.0, 0.0
-            g0 = z0 - l0 * sn - _w_at(u0 + l0 * cs, Y0, nm, kind, tab, span)
-    else:
-        ev = EV_TO
-        xf = WS[WS_XT, a]
-        if l0 - lt1 > 0.0:
-            return -1, 0.0, 0.0
-        rx = u0 - xf
-        rz = z0 - _modal_sum(PT, a, Y0, nm)
-        g0 = l0 - math.sqrt(rx * rx + rz * rz)
-    if g0 <= 0.0:
-        if g0 > -_EV_SLIP:
-            return ev, 0.0, 0.0
-        return -1, 0.0, 0.0
-    wk[WK_U0] = u0
-    wk[WK_UD0] = ud0
-    wk[WK_UDD0] = k0u
-    wk[WK_U1] = u1
-    wk[WK_UD1] = ud1
-    wk[WK_UDD1] = k1u
-    wk[WK_Z0] = z0
-    wk[WK_ZD0] = zd0
-    wk[WK_ZDD0] = k0z
-    wk[WK_Z1] = z1
-    wk[WK_ZD1] = zd1
-    wk[WK_ZDD1] = k1z
-    wk[WK_L0] = l0
-    wk[WK_SIN] = sn
-    wk[WK_COS] = cs
-    wk[WK_XF] = xf
-    th, gp = _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
-    if th < 0.0:
-        # the interpolant does not resolve the sign change (|g| at the rounding level
-        # at an end): take the end of the interval
-        return ev, 1.0, 0.0
-    return ev, th, gp
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def _copy_rows(DK, src_y, src_v, dst_y, dst_v, nm):
     for i in range(nm):
         DK[dst_y, i] = DK[src_y, i]
         DK[dst_v, i] = DK[src_v, i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _resp_stage(DK, a, PL, PT, pl, pt, first, cn, ro_y, ro_v, rd_y, rd_v, om, xi, Mm, nm):
     """One of the first three RK4 stages of walker a's deck response: its derivative at
     the stage state (rows DK_ZTY, DK_ZTV at the first stage, DK_ZSY, DK_ZSV after), under a's
@@ -812,7 +810,7 @@ def _resp_stage(DK, a, PL, PT, pl, pt, first, cn, ro_y, ro_v, rd_y, rd_v, om, xi
         DK[rd_v, i] = DK[ro_v, i] + DK[DK_ZSV, i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, th0, hs, h, WS, PL, PT, DK, nm, cont, om, xi, Mm):
     """One RK4 step of length hs from step fraction th0 of walker a together with the
     deck's response to its load (rows DK_ZTY, DK_ZTV of DK; end in DK_ZEY, DK_ZEV), the rest of
@@ -865,12 +863,14 @@ def _accel_here(DK, th, h, a, PL, PT, pl, pt, rzy, rzv, rA, om, xi, Mm, nm):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EVLOG, C,
-            om, xi, Mm, nm, kind, tab, span, Yb, Vb, A0, Y1, V1, DA, DK, PF, wk, yth, scratch):
+def _repair(a, event, t, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, walkers, EVLOG, C, deck, nm, kind,
+            span, ends, yth, scratch):
     """Re-integrate walker (slot) a through its events of the step [t, t + h].
 
     The whole system took the step with a's contact as at its start; a's event
-    function changed sign (kind ev, at fraction th, slope gp there). The deck's
+    function changed sign (event = (kind, fraction, slope there)). walkers: (PD, PI);
+    deck: (omega, xi, modal masses, shape table); ends: the deck's (Y, V, A) at the
+    step's start and end as the whole system took it. The deck's
     response to a's load as the step took it is recomputed (RK4 from rest with a's
     loads at the step's own stages) and taken out of the deck's motion; what is left
     (the response to everything else, smooth over the step) is prescribed to a by
@@ -883,6 +883,15 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EVLOG
     gait-mode stop (a's state at the stop in rows 10-13 of WS, the deck there in rows
     DK_S1Y, DK_S1V of DK), else -1.
     """
+    ev, th, gp = event
+    # (unowned copies: no reference counting on the views below, see _unowned)
+    PD, PI = _unowned(walkers[0]), _unowned(walkers[1])
+    om, xi, Mm, tab = _unowned(deck[0]), _unowned(deck[1]), _unowned(deck[2]), _unowned(deck[3])
+    Yb, Vb, A0, Y1, V1, DA = (_unowned(ends[0]), _unowned(ends[1]), _unowned(ends[2]), _unowned(ends[3]),
+                              _unowned(ends[4]), _unowned(ends[5]))
+    WS, PL, PT, DK, PF, wk, act = (_unowned(WS), _unowned(PL), _unowned(PT), _unowned(DK), _unowned(PF),
+                                   _unowned(wk), _unowned(act))
+    EVLOG, C, yth, scratch = _unowned(EVLOG), _unowned(C), _unowned(yth), _unowned(scratch)
     diag = C.shape[0] > NC
     l0 = WS[WS_L0, a]
     sn = WS[WS_SIN, a]
@@ -941,14 +950,13 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EVLOG
                 ue, ze, ude, zde = _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, tau, hc, h, WS, PL, PT, DK, nm,
                                            cont, om, xi, Mm)
                 g = _g_state(ev, ue, ze, l0, sn, cs, xf, DK[DK_S4Y], nm, kind, tab, span, PT, a)
-                if abs(g) > _EV_TOL and npol < 8 and gp != 0.0:
-                    thn = th - g / gp
-                    if thn > 0.0 and thn <= 1.0:
-                        th = thn
-                        npol += 1
-                        if diag:
-                            C[NC + 1] += 1
-                        continue
+                thn = _newton_polish(th, g, gp, npol)
+                if thn >= 0.0:
+                    th = thn
+                    npol += 1
+                    if diag:
+                        C[NC + 1] += 1
+                    continue
                 break
             if abs(g) > _EV_TOL:
                 C[C_ROOT_FAIL] += 1
@@ -983,9 +991,10 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EVLOG
                                                          nm, cont)
         # a's next event in the rest (the deck under a at its end: rows _S4*, DK_EA)
         _accel_here(DK, 1.0, h, a, PL, PT, ple, pte, DK_ZEY, DK_ZEV, DK_EA, om, xi, Mm, nm)
-        ev2, th2, gp2 = _screen1(a, gait_mode, hr, WS, PD, act, u, z, ud, zd, ku, kz, ue, ze, ude, zde,
-                                 kue, kze, Lte, DK[DK_S1Y], DK[DK_S1V], DK[DK_TA], DK[DK_S4Y], DK[DK_S4V], DK[DK_EA],
-                                 yth, wk, nm, kind, tab, span, PT)
+        ev2, th2, gp2 = _screen_walker(a, gait_mode, True, hr, WS, PD, act, (u, z, ud, zd, ku, kz),
+                                       (ue, ze, ude, zde, kue, kze, Lte),
+                                       (DK[DK_S1Y], DK[DK_S1V], DK[DK_TA], DK[DK_S4Y], DK[DK_S4V], DK[DK_EA]),
+                                       np.inf, np.inf, yth, wk, nm, kind, tab, span, PT)
         if ev2 < 0:
             _copy_rows(DK, DK_ZEY, DK_ZEV, DK_ZTY, DK_ZTV, nm)
             break
@@ -1015,29 +1024,168 @@ def _repair(a, ev, th, gp, t, h, cont, gait_mode, WS, PL, PT, PD, PI, act, EVLOG
     return -1.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_STEPS)
-def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
-           PD, PI, X, Yb, Vb, phi_st, ST, ring, rec_every, REC_T, REC_ST, REC_YV,
-           REC_N, rec_ped, REC_P, EVLOG, C, gait_mode, n_repair, WS, DK, PL, PT, act, pos, wk, wkb, PF, IS, n):
-    """Grid steps of run() with a fixed set of n walkers on the deck.
+# ---- scalar physics, each written once ---------------------------------------------
+# (inline="always": Numba splices them into each caller, whose fast-math flags they then
+# share, so that every site computes exactly what it computed when written out there)
 
-    Returns (to run) when an arrival is due, when walkers are to leave (marked in
-    row WS_REMOVE of WS), on a stop request or at n_steps_max. The number of walkers
-    is constant here, so the runtime alias checks that guard the vectorised loops
-    over the walkers are computed once per call, not in every step.
-    IS: [0] step, [1] need_eval, [2] next arrival, [3] walkers marked to leave.
-    """
-    N = PD.shape[1]
-    nm = om.shape[0]
+@njit(cache=True, nogil=True, inline="always")
+def _tip_height(z, l0, sn):
+    """Height of the swing-leg tip held at the angle of attack, above z = 0. [m]"""
+    return z - l0 * sn
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _leg_length(u, z, xf, wf):
+    """Length of a leg from its foot at (xf, wf) to the COM at (u, z). [m]"""
+    rx = u - xf
+    rz = z - wf
+    return math.sqrt(rx * rx + rz * rz)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _walker_energy(m, ud, zd, z, espr):
+    """Mechanical energy of a walker (paper eq. 6, z absolute), its legs' spring energy espr. [J]"""
+    return 0.5 * m * (ud * ud + zd * zd) + m * G * z + espr
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _paper_control(e0, E, du):
+    """The paper's control force (eq. 5): the energy deficit over the coming horizontal travel du. [N]"""
+    return (e0 - E) / du if du > 1e-12 else 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _newmark_leg_tangent(rx, rz, k, l0, c):
+    """One leg's contribution to the 2x2 stiffness and damping tangent of the Newmark
+    iteration matrix: (kxx, kxz, kzz, cxx, cxz, czz) for a leg from foot to COM (rx, rz)."""
+    L = math.sqrt(rx * rx + rz * rz)
+    ex = rx / L
+    ezz = rz / L
+    fa_l = k * (l0 - L) / L
+    return (k * ex * ex - fa_l * (1.0 - ex * ex), k * ex * ezz + fa_l * ex * ezz, k * ezz * ezz - fa_l * (1.0 - ezz * ezz),
+            c * ex * ex, c * ex * ezz, c * ezz * ezz)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _stumble_reason(z, ud, zd, l0, L_stance, single, descending_below_deck):
+    """Why a walker stumbles at a grid point (R_NONE if it walks on): the COM below
+    l0 / 2, stopped or walking backwards, the stance leg at rest length in single
+    support (take-off: running), the leading leg at rest length in double support
+    (flight), or descending with the swing-leg tip already below the deck."""
+    if z < 0.5 * l0:
+        return R_LOW
+    if ud <= 0.0:
+        return R_STOPPED
+    if single:
+        if L_stance >= l0:
+            return R_TAKEOFF
+        if descending_below_deck:
+            return R_CLEARANCE
+        return R_NONE
+    if L_stance >= l0:
+        return R_FLIGHT
+    return R_NONE
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _newton_polish(th, g, gp, npol):
+    """The next event fraction from a Newton step on the substep's residual g (slope gp of
+    the interpolant), or -1 when no polish is needed or possible (|g| within _EV_TOL,
+    8 steps made, a flat slope, or a step leaving (0, 1])."""
+    if abs(g) > _EV_TOL and npol < 8 and gp != 0.0:
+        thn = th - g / gp
+        if thn > 0.0 and thn <= 1.0:
+            return thn
+    return -1.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0, bnd1, yth, wk, nm, kind, tab,
+                   span, PT):
+    """The event screen of walker (slot) a over an interval of length h: its event function
+    (swing-tip gap in single support, or its mid-stance in gait mode; the trailing leg's
+    length in double support) crosses from > 0 to <= 0 between the interval's states:
+    s0 = (u, z, u', z', u'', z'') at the start, s1 = (u, z, u', z', u'', z'', trailing leg's
+    length) at the end, ends = (Y, V, A at the start, Y, V, A at the end) of the deck.
+    bnd0, bnd1 bound |w| over the deck at both ends (a tip higher cannot touch down).
+    (States come as tuples: a call of more than 30 arguments compiles to a *args call,
+    which Numba cannot inline.) Returns (kind, fraction, slope dg/dfraction) with
+    wk filled for the search; kind -1 without a crossing; fraction 0 when the function
+    starts a rounding-level step below zero and ``allow_slip`` (repair mode), 1 when the
+    interpolant does not resolve a sign change of rounding-level |g|."""
+    u0, z0, ud0, zd0, k0u, k0z = s0
+    u1, z1, ud1, zd1, k1u, k1z, lt1 = s1
+    Y0, V0, A0, Y1, V1, A1 = ends
+    l0 = WS[WS_L0, a]
+    sn = WS[WS_SIN, a]
+    cs = WS[WS_COS, a]
+    xf = 0.0
+    g0 = 1.0
+    if WS[WS_DS, a] == 0.0:
+        if gait_mode and PD[A_NTD, act[a]] >= 1.0:
+            ev = EV_VLO
+            xf = WS[WS_XL, a]
+            if xf - u1 > 0.0 or xf - u0 <= 0.0:
+                return -1, 0.0, 0.0
+        else:
+            if zd1 >= 0.0:
+                return -1, 0.0, 0.0
+            ev = EV_TD
+            hz1 = _tip_height(z1, l0, sn)
+            if hz1 > bnd1:
+                return -1, 0.0, 0.0
+            if hz1 - _w_at(u1 + l0 * cs, Y1, nm, kind, tab, span) > 0.0:
+                return -1, 0.0, 0.0
+            hz0 = _tip_height(z0, l0, sn)
+            if hz0 <= bnd0:
+                g0 = hz0 - _w_at(u0 + l0 * cs, Y0, nm, kind, tab, span)
+    else:
+        ev = EV_TO
+        xf = WS[WS_XT, a]
+        if l0 - lt1 > 0.0:
+            return -1, 0.0, 0.0
+        g0 = l0 - _leg_length(u0, z0, xf, _modal_sum(PT, a, Y0, nm))
+    if g0 <= 0.0:
+        if allow_slip and g0 > -_EV_SLIP:
+            return ev, 0.0, 0.0
+        return -1, 0.0, 0.0
+    wk[WK_U0] = u0
+    wk[WK_UD0] = ud0
+    wk[WK_UDD0] = k0u
+    wk[WK_U1] = u1
+    wk[WK_UD1] = ud1
+    wk[WK_UDD1] = k1u
+    wk[WK_Z0] = z0
+    wk[WK_ZD0] = zd0
+    wk[WK_ZDD0] = k0z
+    wk[WK_Z1] = z1
+    wk[WK_ZD1] = zd1
+    wk[WK_ZDD1] = k1z
+    wk[WK_L0] = l0
+    wk[WK_SIN] = sn
+    wk[WK_COS] = cs
+    wk[WK_XF] = xf
+    th, gp = _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
+    if th < 0.0:
+        # the interpolant does not resolve the sign change (|g| at the rounding level
+        # at an end): take the end of the interval
+        return ev, 1.0, 0.0
+    return ev, th, gp
+
+
+# ---- the blocks of a grid step (_steps), each called from one place ----------------
+
+@njit(cache=True, nogil=True, inline="always")
+def _grid_point(step, t, dt, n, paper, cont, span, WS, deck, Yb, Vb, DK, phi_st, ST, ring, rec, rec_every,
+                rec_ped, PD, PI, pos, C):
+    """Bookkeeping at a grid point: every walker's energy and control force (paper eq. 5
+    with du = u' dt, held over the step; the first stage corrected for it), its
+    statistics on the deck; the station statistics (peaks, sums of squares, the running
+    RMS over ring's window); the records; the step counters."""
+    nm = deck[0].shape[0]
     nst = phi_st.shape[0]
     nwin = ring.shape[0]
-    cont = ctrl == CTRL_CONTINUOUS
-    paper = ctrl == CTRL_PAPER
-    rk4 = integ == INT_RK4
-    # events repaired walker by walker (RK4, crowds of n_repair walkers or more on the deck)
-    rep = rk4 and n >= n_repair
-    diag = C.shape[0] > NC
-    NW = WS.shape[1]
+    REC_T, REC_ST, REC_YV, REC_N, REC_P = rec
     n_rec_max = REC_T.shape[0]
     n_rec_p = REC_P.shape[0]
     su = WS[WS_U]
@@ -1045,15 +1193,309 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
     sud = WS[WS_UD]
     szd = WS[WS_ZD]
     kudd = WS[WS_K1U]
+    plz_ = WS[WS_PLZ]
+    ptz_ = WS[WS_PTZ]
+    espr_ = WS[WS_ESPR]
+    fce_ = WS[WS_FCE]
+    m_ = WS[WS_M]
+    im_ = WS[WS_IM]
+    e0_ = WS[WS_E0]
+    fc_ = WS[WS_FC]
+    atdeck_ = WS[WS_TDECK]
+    afsum_ = WS[WS_FSUM]
+    afmax_ = WS[WS_FMAX]
+    agrf_ = WS[WS_GRFMAX]
+    ugrid_ = WS[WS_UGRID]
+    A0 = DK[DK_A0]
+    for a in range(n):
+        u = su[a]
+        if paper:
+            ud = sud[a]
+            E = _walker_energy(m_[a], ud, szd[a], sz[a], espr_[a])
+            fc = _paper_control(e0_[a], E, ud * dt)
+            # first stage with the new force (it was evaluated with the old one)
+            kudd[a] += (fc - fc_[a]) * im_[a]
+        elif cont:
+            fc = fce_[a]
+        else:
+            fc = 0.0
+        fc_[a] = fc
+        ugrid_[a] = u
+        if u >= 0.0 and u <= span:
+            atdeck_[a] += dt
+            afsum_[a] += fc * dt
+            if abs(fc) > afmax_[a]:
+                afmax_[a] = abs(fc)
+            grf = plz_[a] + ptz_[a]  # total vertical ground reaction on the walker
+            if grf > agrf_[a]:
+                agrf_[a] = grf
+    # deck response at stations
+    ndeck = 0
+    for a in range(n):
+        if su[a] >= 0.0 and su[a] <= span:
+            ndeck += 1
+    ir = C[C_RING]
+    rec_now = step % rec_every == 0
+    for s in range(nst):
+        w = 0.0
+        acc = 0.0
+        for i in range(nm):
+            w += phi_st[s, i] * Yb[i]
+            acc += phi_st[s, i] * A0[i]
+        if abs(w) > ST[ST_MAXW, s]:
+            ST[ST_MAXW, s] = abs(w)
+        if abs(acc) > ST[ST_MAXA, s]:
+            ST[ST_MAXA, s] = abs(acc)
+        ST[ST_SUMW2, s] += w * w
+        ST[ST_SUMA2, s] += acc * acc
+        ST[ST_N, s] += 1.0
+        if nwin > 0:
+            ST[ST_RINGSUM, s] += acc * acc - ring[ir, s]
+            ring[ir, s] = acc * acc
+        if rec_now:
+            nr = C[C_NREC]
+            if nr < n_rec_max:
+                REC_ST[nr, 2 * s] = w
+                REC_ST[nr, 2 * s + 1] = acc
+    if nwin > 0:
+        C[C_RING] = ir + 1 if ir + 1 < nwin else 0
+        C[C_NRING] += 1
+        if C[C_RING] == 0:
+            # exact re-summation once per window keeps the running sum free of drift
+            for s in range(nst):
+                tot = 0.0
+                for q in range(nwin):
+                    tot += ring[q, s]
+                ST[ST_RINGSUM, s] = tot
+        if C[C_NRING] >= nwin:
+            for s in range(nst):
+                r = math.sqrt(max(ST[ST_RINGSUM, s], 0.0) / nwin)
+                if r > ST[ST_MAXRMS, s]:
+                    ST[ST_MAXRMS, s] = r
+    if rec_now:
+        nr = C[C_NREC]
+        if nr < n_rec_max:
+            REC_T[nr] = t
+            REC_N[nr] = ndeck
+            for i in range(nm):
+                REC_YV[nr, i] = Yb[i]
+                REC_YV[nr, nm + i] = Vb[i]
+                REC_YV[nr, 2 * nm + i] = A0[i]
+            if rec_ped >= 0 and nr < n_rec_p:
+                _record_walker(nr, rec_ped, WS, PD, PI, pos, REC_P)
+            C[C_NREC] = nr + 1
+    C[C_STEPS] += 1
+    C[C_PEDSTEPS] += n
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _record_walker(nr, j, WS, PD, PI, pos, REC_P):
+    """Row nr of the record of walker j (NaN but its phase while it is off the deck)."""
+    ph_j = PI[I_PHASE, j]
+    REC_P[nr, RP_PHASE] = ph_j
+    if ph_j == PH_SINGLE or ph_j == PH_DOUBLE:
+        a = pos[j]
+        lead = PI[I_LEAD, j]
+        gl = WS[WS_PLZ, a]
+        gt = WS[WS_PTZ, a] if ph_j == PH_DOUBLE else 0.0
+        g0 = gl if lead == 0 else gt
+        g1 = gt if lead == 0 else gl
+        REC_P[nr, RP_U] = WS[WS_U, a]
+        REC_P[nr, RP_Z] = WS[WS_Z, a]
+        REC_P[nr, RP_UD] = WS[WS_UD, a]
+        REC_P[nr, RP_ZD] = WS[WS_ZD, a]
+        REC_P[nr, RP_UDD] = WS[WS_K1U, a]
+        REC_P[nr, RP_ZDD] = WS[WS_K1Z, a]
+        REC_P[nr, RP_GRF0] = g0 * PD[F_ON0, j]
+        REC_P[nr, RP_GRF1] = g1 * PD[F_ON1, j]
+        REC_P[nr, RP_FC] = WS[WS_FC, a]
+        REC_P[nr, RP_E] = _walker_energy(WS[WS_M, a], WS[WS_UD, a], WS[WS_ZD, a], WS[WS_Z, a], WS[WS_ESPR, a])
+        REC_P[nr, RP_LEAD] = lead
+        REC_P[nr, RP_X0] = PD[F_X0, j] if PD[F_ON0, j] > 0 else np.nan
+        REC_P[nr, RP_X1] = PD[F_X1, j] if PD[F_ON1, j] > 0 else np.nan
+    else:
+        for r in range(NRP):
+            if r != RP_PHASE:
+                REC_P[nr, r] = np.nan
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _interval_start(rk4, h, n, nv, WS, DK, deck, Yb, Vb, PL, PT):
+    """The start of an interval's integration: RK4's end-state accumulators and second
+    stage from the first; Newmark's frozen iteration matrix (diagonal for the modes, the
+    2x2 leg tangent for each walker) and its starting iterate."""
+    om, xi, Mm, tab = deck
+    nm = om.shape[0]
+    su = WS[WS_U]
+    sz = WS[WS_Z]
+    sud = WS[WS_UD]
+    szd = WS[WS_ZD]
+    kudd = WS[WS_K1U]
     kzdd = WS[WS_K1Z]
+    A0 = DK[DK_A0]
+    if rk4:
+        eu = WS[WS_SU]
+        ez = WS[WS_SZ]
+        eud = WS[WS_SUD]
+        ezd = WS[WS_SZD]
+        u1 = WS[WS_U1]
+        z1 = WS[WS_Z1]
+        ud1 = WS[WS_UD1]
+        zd1 = WS[WS_ZD1]
+        Y1 = DK[DK_Y1]
+        V1 = DK[DK_V1]
+        SY = DK[DK_SY]
+        SV = DK[DK_SV]
+        wgt = h / 6.0
+        cn = 0.5 * h
+        for a in range(nv):
+            u1[a] = su[a] + wgt * sud[a]
+            z1[a] = sz[a] + wgt * szd[a]
+            ud1[a] = sud[a] + wgt * kudd[a]
+            zd1[a] = szd[a] + wgt * kzdd[a]
+        for a in range(nv):
+            eu[a] = su[a] + cn * sud[a]
+            ez[a] = sz[a] + cn * szd[a]
+            eud[a] = sud[a] + cn * kudd[a]
+            ezd[a] = szd[a] + cn * kzdd[a]
+        for i in range(nm):
+            Y1[i] = Yb[i] + wgt * Vb[i]
+            V1[i] = Vb[i] + wgt * A0[i]
+            SY[i] = Yb[i] + cn * Vb[i]
+            SV[i] = Vb[i] + cn * A0[i]
+        return
+    ab = DK[DK_NMA]
+    sb = DK[DK_NMS]
+    ap0 = WS[WS_NMA_U]
+    ap1 = WS[WS_NMA_Z]
+    for i in range(nm):
+        ab[i] = A0[i]
+        sb[i] = 1.0 + h * xi[i] * om[i] + 0.25 * h * h * om[i] * om[i]
+    for a in range(n):
+        ap0[a] = kudd[a]
+        ap1[a] = kzdd[a]
+        # tangent at the start of the step
+        m = WS[WS_M, a]
+        k = WS[WS_K, a]
+        l0 = WS[WS_L0, a]
+        c = WS[WS_C, a]
+        kxx, kxz, kzz, cxx, cxz, czz = _newmark_leg_tangent(su[a] - WS[WS_XL, a], sz[a] - _modal_sum(PL, a, Yb, nm),
+                                                            k, l0, c)
+        if WS[WS_DS, a] > 0.0:
+            t0, t1, t2, t3, t4, t5 = _newmark_leg_tangent(su[a] - WS[WS_XT, a], sz[a] - _modal_sum(PT, a, Yb, nm),
+                                                          k, l0, c)
+            kxx += t0
+            kxz += t1
+            kzz += t2
+            cxx += t3
+            cxz += t4
+            czz += t5
+        s11 = 1.0 + (0.5 * h * cxx + 0.25 * h * h * kxx) / m
+        s12 = (0.5 * h * cxz + 0.25 * h * h * kxz) / m
+        s22 = 1.0 + (0.5 * h * czz + 0.25 * h * h * kzz) / m
+        det = s11 * s22 - s12 * s12
+        WS[WS_NMI00, a] = s22 / det
+        WS[WS_NMI01, a] = -s12 / det
+        WS[WS_NMI10, a] = -s12 / det
+        WS[WS_NMI11, a] = s11 / det
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _newmark_trial(h, n, WS, DK, Yb, Vb, nm):
+    """The state at the end of a Newmark interval from the iterated accelerations (average
+    acceleration: gamma 1/2, beta 1/4) into the stage rows, to be evaluated."""
+    su = WS[WS_U]
+    sz = WS[WS_Z]
+    sud = WS[WS_UD]
+    szd = WS[WS_ZD]
+    kudd = WS[WS_K1U]
+    kzdd = WS[WS_K1Z]
+    ap0 = WS[WS_NMA_U]
+    ap1 = WS[WS_NMA_Z]
     eu = WS[WS_SU]
     ez = WS[WS_SZ]
     eud = WS[WS_SUD]
     ezd = WS[WS_SZD]
-    u1 = WS[WS_U1]
-    z1 = WS[WS_Z1]
-    ud1 = WS[WS_UD1]
-    zd1 = WS[WS_ZD1]
+    A0 = DK[DK_A0]
+    ab = DK[DK_NMA]
+    SY = DK[DK_SY]
+    SV = DK[DK_SV]
+    hh = 0.25 * h * h
+    for a in range(n):
+        eu[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
+        ez[a] = sz[a] + h * szd[a] + hh * (kzdd[a] + ap1[a])
+        eud[a] = sud[a] + 0.5 * h * (kudd[a] + ap0[a])
+        ezd[a] = szd[a] + 0.5 * h * (kzdd[a] + ap1[a])
+    for i in range(nm):
+        SY[i] = Yb[i] + h * Vb[i] + hh * (A0[i] + ab[i])
+        SV[i] = Vb[i] + 0.5 * h * (A0[i] + ab[i])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _stage_state(stage, nv, WS, DK, Yb, Vb, nm):
+    """The state the stage is evaluated at, where it is not already in the stage rows:
+    the interval's start (first stage) or its end (the end derivatives)."""
+    if stage == STAGE_START:
+        r_u, r_z, r_ud, r_zd = WS_U, WS_Z, WS_UD, WS_ZD
+    elif stage == STAGE_END:
+        r_u, r_z, r_ud, r_zd = WS_U1, WS_Z1, WS_UD1, WS_ZD1
+    else:
+        return
+    eu = WS[WS_SU]
+    ez = WS[WS_SZ]
+    eud = WS[WS_SUD]
+    ezd = WS[WS_SZD]
+    fu = WS[r_u]
+    fz = WS[r_z]
+    fud = WS[r_ud]
+    fzd = WS[r_zd]
+    for a in range(nv):
+        eu[a] = fu[a]
+        ez[a] = fz[a]
+        eud[a] = fud[a]
+        ezd[a] = fzd[a]
+    SY = DK[DK_SY]
+    SV = DK[DK_SV]
+    if stage == STAGE_START:
+        for i in range(nm):
+            SY[i] = Yb[i]
+            SV[i] = Vb[i]
+    else:
+        Y1 = DK[DK_Y1]
+        V1 = DK[DK_V1]
+        for i in range(nm):
+            SY[i] = Y1[i]
+            SV[i] = V1[i]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_SUM)
+def _slot_loads(Q, fl, ft, PL, PT, nm, nv):
+    """Q[i] = -sum over the slots a < nv of (fl[a] PL[i, a] + ft[a] PT[i, a]), every mode i:
+    the modal loads of the legs' vertical forces. The kernel's one reduction compiled with
+    reassociation (a vectorised sum, 3-4x faster than in order): only crowds of _NVEC
+    walkers or more call it, and only the stand-alone run() walks crowds, so every
+    compiled copy that executes it is the same (see _FM_WALKER)."""
+    for i in range(nm):
+        q = 0.0
+        for a in range(nv):
+            q += fl[a] * PL[i, a] + ft[a] * PT[i, a]
+        Q[i] = -q
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, DK, deck, Yb, Vb, PL, PT):
+    """Evaluation of the whole system at the stage rows (walkers' SU..SZD, deck's SY, SV):
+    the deck under every foot, both legs of every walker (branch-free, ds = 1 in double
+    support), its accelerations and leg loads; the modal loads and the deck's
+    accelerations; RK4's end-state accumulation and next stage of the modes (stages 2-4);
+    at the ends of an interval also the leg lengths, spring energy and continuous control
+    force. The deck's stage accelerations are kept for the per-walker repair."""
+    om, xi, Mm, tab = deck
+    nm = om.shape[0]
+    eu = WS[WS_SU]
+    ez = WS[WS_SZ]
+    eud = WS[WS_SUD]
+    ezd = WS[WS_SZD]
     dudd = WS[WS_DUDD]
     dzdd = WS[WS_DZDD]
     plz_ = WS[WS_PLZ]
@@ -1066,56 +1508,452 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
     wdl_ = WS[WS_WDL]
     wt_ = WS[WS_WT]
     wdt_ = WS[WS_WDT]
-    m_ = WS[WS_M]
     im_ = WS[WS_IM]
     k_ = WS[WS_K]
     l0_ = WS[WS_L0]
     c_ = WS[WS_C]
-    sn_ = WS[WS_SIN]
-    cs_ = WS[WS_COS]
-    e0_ = WS[WS_E0]
     xl_ = WS[WS_XL]
     xt_ = WS[WS_XT]
     ds_ = WS[WS_DS]
     ltd_ = WS[WS_LTD]
     iden_ = WS[WS_IDEN]
     fc_ = WS[WS_FC]
-    atdeck_ = WS[WS_TDECK]
-    afsum_ = WS[WS_FSUM]
-    afmax_ = WS[WS_FMAX]
-    agrf_ = WS[WS_GRFMAX]
-    awc_ = WS[WS_WCTRL]
-    awcd_ = WS[WS_WCTRL_DECK]
-    ugrid_ = WS[WS_UGRID]
-    ap0 = WS[WS_NMA_U]
-    ap1 = WS[WS_NMA_Z]
-    si0 = WS[WS_NMI00]
-    si1 = WS[WS_NMI01]
-    si2 = WS[WS_NMI10]
-    si3 = WS[WS_NMI11]
-    rm_ = WS[WS_REMOVE]
-    A0 = DK[DK_A0]
     SY = DK[DK_SY]
     SV = DK[DK_SV]
     Y1 = DK[DK_Y1]
     V1 = DK[DK_V1]
     DA = DK[DK_DA]
     Q = DK[DK_Q]
-    YE = DK[DK_YE]
-    VE = DK[DK_VE]
-    AE = DK[DK_AE]
+    if n >= _NVEC:
+        if nm > 0:
+            y = SY[0]
+            v = SV[0]
+            for a in range(nv):
+                p = PL[0, a]
+                q = PT[0, a]
+                wl_[a] = p * y
+                wdl_[a] = p * v
+                wt_[a] = q * y
+                wdt_[a] = q * v
+            for i in range(1, nm):
+                y = SY[i]
+                v = SV[i]
+                for a in range(nv):
+                    p = PL[i, a]
+                    q = PT[i, a]
+                    wl_[a] += p * y
+                    wdl_[a] += p * v
+                    wt_[a] += q * y
+                    wdt_[a] += q * v
+        else:
+            for a in range(nv):
+                wl_[a] = 0.0
+                wdl_[a] = 0.0
+                wt_[a] = 0.0
+                wdt_[a] = 0.0
+        # (LLVM vectorises these loops only with few arrays written in each:
+        # the stage loop writes four, the extra outputs at the ends of an
+        # interval come from a second pass)
+        for a in range(nv):
+            fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
+                eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
+                k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
+            if cont:
+                fcv = _f_continuous(pdiss, pdeck, eud[a])
+            else:
+                fcv = fc_[a]
+            dudd[a] = (fx + fcv) * im_[a]
+            dzdd[a] = fz * im_[a] - G
+            plz_[a] = plz
+            ptz_[a] = ptz
+        # (at the start of an interval after an event only the first stage is needed)
+        ext = stage == STAGE_END or (stage == STAGE_START and stats_pending)
+        if ext and cont:
+            for a in range(nv):
+                fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
+                    eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
+                    k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
+                ll_[a] = L
+                lt_[a] = Lt
+                espr_[a] = espr
+                fce_[a] = _f_continuous(pdiss, pdeck, eud[a])
+        elif ext:
+            # leg lengths and spring energy only (no division)
+            for a in range(nv):
+                L = _leg_length(eu[a], ez[a], xl_[a], wl_[a])
+                Lt = _leg_length(eu[a], ez[a], xt_[a], wt_[a])
+                dl = l0_[a] - L
+                dtr = l0_[a] - Lt
+                ll_[a] = L
+                lt_[a] = Lt
+                espr_[a] = 0.5 * k_[a] * (dl * dl + ds_[a] * (dtr * dtr))
+                fce_[a] = fc_[a]
+        _slot_loads(Q, plz_, ptz_, PL, PT, nm, n)
+    else:
+        # (Q is zero here: the loop over the modes below resets it)
+        for a in range(n):
+            wl = 0.0
+            wdl = 0.0
+            wt = 0.0
+            wdt = 0.0
+            for i in range(nm):
+                p = PL[i, a]
+                q = PT[i, a]
+                wl += p * SY[i]
+                wdl += p * SV[i]
+                wt += q * SY[i]
+                wdt += q * SV[i]
+            fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
+                eu[a], ez[a], eud[a], ezd[a], xl_[a], wl, wdl, xt_[a], wt, wdt,
+                k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
+            if cont:
+                fcv = _f_continuous(pdiss, pdeck, eud[a])
+            else:
+                fcv = fc_[a]
+            dudd[a] = (fx + fcv) * im_[a]
+            dzdd[a] = fz * im_[a] - G
+            plz_[a] = plz
+            ptz_[a] = ptz
+            ll_[a] = L
+            lt_[a] = Lt
+            espr_[a] = espr
+            fce_[a] = fcv
+            for i in range(nm):
+                Q[i] -= plz * PL[i, a] + ptz * PT[i, a]
+    # deck accelerations, in one loop over the modes with their RK4 update after
+    # stages 1-3 (few loops over the modes: with three modes each loop's set-up
+    # costs as much as its work); Q is reset for the next evaluation
+    upd = rk4 and stage >= STAGE_2 and stage <= STAGE_4
+    wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
+    cn = 0.5 * h if stage == STAGE_2 else h
+    for i in range(nm):
+        da = Q[i] / Mm[i] - 2.0 * xi[i] * om[i] * SV[i] - om[i] * om[i] * SY[i]
+        Q[i] = 0.0
+        DA[i] = da
+        if upd:
+            vs = SV[i]
+            Y1[i] += wgt * vs
+            V1[i] += wgt * da
+            SY[i] = Yb[i] + cn * vs
+            SV[i] = Vb[i] + cn * da
+    if rep:
+        # the stage's deck accelerations, for the repair of a walker's events
+        for i in range(nm):
+            DK[DK_STAGE_A + stage, i] = DA[i]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _first_stage(nv, WS, DK, nm):
+    """The evaluation at the interval's start becomes its first stage."""
+    kudd = WS[WS_K1U]
+    kzdd = WS[WS_K1Z]
+    dudd = WS[WS_DUDD]
+    dzdd = WS[WS_DZDD]
+    A0 = DK[DK_A0]
+    DA = DK[DK_DA]
+    for a in range(nv):
+        kudd[a] = dudd[a]
+        kzdd[a] = dzdd[a]
+    for i in range(nm):
+        A0[i] = DA[i]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _rk4_walkers(stage, h, nv, WS):
+    """RK4 after stages 2-4: the walkers' end-state accumulation and next stage state."""
+    su = WS[WS_U]
+    sz = WS[WS_Z]
+    sud = WS[WS_UD]
+    szd = WS[WS_ZD]
+    eu = WS[WS_SU]
+    ez = WS[WS_SZ]
+    eud = WS[WS_SUD]
+    ezd = WS[WS_SZD]
+    u1 = WS[WS_U1]
+    z1 = WS[WS_Z1]
+    ud1 = WS[WS_UD1]
+    zd1 = WS[WS_ZD1]
+    dudd = WS[WS_DUDD]
+    dzdd = WS[WS_DZDD]
+    wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
+    cn = 0.5 * h if stage == STAGE_2 else h
+    for a in range(nv):
+        u1[a] += wgt * eud[a]
+        z1[a] += wgt * ezd[a]
+        ud1[a] += wgt * dudd[a]
+        zd1[a] += wgt * dzdd[a]
+    for a in range(nv):
+        ku = eud[a]
+        kz = ezd[a]
+        eu[a] = su[a] + cn * ku
+        ez[a] = sz[a] + cn * kz
+        eud[a] = sud[a] + cn * dudd[a]
+        ezd[a] = szd[a] + cn * dzdd[a]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _newmark_iterate(n, WS, DK, nm):
+    """One modified Newton-Raphson update of the Newmark end accelerations (the walkers'
+    2x2 blocks and the modes' diagonal frozen at the step's start); returns the largest
+    correction."""
+    dudd = WS[WS_DUDD]
+    dzdd = WS[WS_DZDD]
+    ap0 = WS[WS_NMA_U]
+    ap1 = WS[WS_NMA_Z]
+    si0 = WS[WS_NMI00]
+    si1 = WS[WS_NMI01]
+    si2 = WS[WS_NMI10]
+    si3 = WS[WS_NMI11]
     ab = DK[DK_NMA]
     sb = DK[DK_NMS]
+    DA = DK[DK_DA]
+    dmax = 0.0
+    for a in range(n):
+        r1 = ap0[a] - dudd[a]
+        r2 = ap1[a] - dzdd[a]
+        d1 = -(si0[a] * r1 + si1[a] * r2)
+        d2 = -(si2[a] * r1 + si3[a] * r2)
+        ap0[a] += d1
+        ap1[a] += d2
+        dmax = max(dmax, abs(d1), abs(d2))
+    for i in range(nm):
+        d = -(ab[i] - DA[i]) / sb[i]
+        ab[i] += d
+        dmax = max(dmax, abs(d))
+    return dmax
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _newmark_end(h, n, WS, DK, Yb, Vb, nm):
+    """The Newmark end state from the converged accelerations."""
+    su = WS[WS_U]
+    sz = WS[WS_Z]
+    sud = WS[WS_UD]
+    szd = WS[WS_ZD]
+    kudd = WS[WS_K1U]
+    kzdd = WS[WS_K1Z]
+    ap0 = WS[WS_NMA_U]
+    ap1 = WS[WS_NMA_Z]
+    u1 = WS[WS_U1]
+    z1 = WS[WS_Z1]
+    ud1 = WS[WS_UD1]
+    zd1 = WS[WS_ZD1]
+    A0 = DK[DK_A0]
+    ab = DK[DK_NMA]
+    Y1 = DK[DK_Y1]
+    V1 = DK[DK_V1]
+    hh = 0.25 * h * h
+    for a in range(n):
+        u1[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
+        z1[a] = sz[a] + h * szd[a] + hh * (kzdd[a] + ap1[a])
+        ud1[a] = sud[a] + 0.5 * h * (kudd[a] + ap0[a])
+        zd1[a] = szd[a] + 0.5 * h * (kzdd[a] + ap1[a])
+    for i in range(nm):
+        Y1[i] = Yb[i] + h * Vb[i] + hh * (A0[i] + ab[i])
+        V1[i] = Vb[i] + 0.5 * h * (A0[i] + ab[i])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _deck_bound(Y, phimax, nm):
+    """A bound of |w| over the deck from the modal displacements Y (padded for rounding)."""
+    b = 0.0
+    for i in range(nm):
+        b += abs(Y[i]) * phimax[i]
+    return b * (1.0 + 1e-12) + 1e-300
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _screen_events(tt, h, n, gait_mode, rep, cont, WS, DK, deck, kind, span, Yb, Vb, PL, PT, PD, PI, act,
+                   EVLOG, C, wk, wkb, PF):
+    """Events inside an interval [tt, tt + h]: every walker's event function (touch-down
+    only while descending at the end), the instants from the quintic Hermite interpolant
+    of the interval. In repair mode each walker with an event is integrated again alone
+    through it (its deck corrections summed in DK_C*); else the earliest event is kept.
+    Returns (walker slot of the earliest event or -1, its kind, fraction, slope, walkers
+    repaired, fraction of a gait-mode stop or -1)."""
+    om, xi, Mm, tab = deck
+    nm = om.shape[0]
+    A0 = DK[DK_A0]
+    Y1 = DK[DK_Y1]
+    V1 = DK[DK_V1]
+    DA = DK[DK_DA]
     yth = DK[DK_YTH]
     scratch = DK[DK_SCRATCH]
     phimax = DK[DK_PHIMAX]
+    bnd1 = _deck_bound(Y1, phimax, nm)
+    bnd0 = _deck_bound(Yb, phimax, nm)
+    best = 2.0
+    a_b = -1
+    ev_b = -1
+    gp_b = 0.0
+    nrep = 0
+    th_stop = -1.0
+    for a in range(n):
+        # (in repair mode the deck's corrections can leave an event function a
+        # rounding-level step below zero at the start: an event there)
+        ev, th, gp = _screen_walker(a, gait_mode, rep, h, WS, PD, act,
+                                    (WS[WS_U, a], WS[WS_Z, a], WS[WS_UD, a], WS[WS_ZD, a], WS[WS_K1U, a],
+                                     WS[WS_K1Z, a]),
+                                    (WS[WS_U1, a], WS[WS_Z1, a], WS[WS_UD1, a], WS[WS_ZD1, a], WS[WS_DUDD, a],
+                                     WS[WS_DZDD, a], WS[WS_LT, a]),
+                                    (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, yth, wk, nm, kind, tab, span, PT)
+        if ev < 0:
+            continue
+        if rep:
+            # this walker alone through its events; the deck corrected below
+            if nrep == 0:
+                for i in range(nm):
+                    DK[DK_CY, i] = 0.0
+                    DK[DK_CV, i] = 0.0
+                    DK[DK_CA, i] = 0.0
+            nrep += 1
+            th_stop = _repair(a, (ev, th, gp), tt, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, (PD, PI),
+                              EVLOG, C, deck, nm, kind, span, (Yb, Vb, A0, Y1, V1, DA), yth, scratch)
+            if th_stop >= 0.0:
+                break
+            continue
+        if th < best:
+            best = th
+            a_b = a
+            ev_b = ev
+            gp_b = gp
+            for q in range(NWK):
+                wkb[q] = wk[q]
+    return a_b, ev_b, best, gp_b, nrep, th_stop
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _take_interval(nv, WS, DK, Yb, Vb, nm, with_derivatives):
+    """The interval's end state becomes the start of what follows (with the end
+    derivatives as the next first stage when the interval was a whole one)."""
+    su = WS[WS_U]
+    sz = WS[WS_Z]
+    sud = WS[WS_UD]
+    szd = WS[WS_ZD]
+    u1 = WS[WS_U1]
+    z1 = WS[WS_Z1]
+    ud1 = WS[WS_UD1]
+    zd1 = WS[WS_ZD1]
+    Y1 = DK[DK_Y1]
+    V1 = DK[DK_V1]
+    for a in range(nv):
+        su[a] = u1[a]
+        sz[a] = z1[a]
+        sud[a] = ud1[a]
+        szd[a] = zd1[a]
+    if with_derivatives:
+        kudd = WS[WS_K1U]
+        kzdd = WS[WS_K1Z]
+        dudd = WS[WS_DUDD]
+        dzdd = WS[WS_DZDD]
+        A0 = DK[DK_A0]
+        DA = DK[DK_DA]
+        for a in range(nv):
+            kudd[a] = dudd[a]
+            kzdd[a] = dzdd[a]
+        for i in range(nm):
+            Yb[i] = Y1[i]
+            Vb[i] = V1[i]
+            A0[i] = DA[i]
+    else:
+        for i in range(nm):
+            Yb[i] = Y1[i]
+            Vb[i] = V1[i]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _end_of_step(n, need_eval, gait_mode, span, WS, DK, deck, kind, Yb, PL, PD, act):
+    """After a grid step: every walker's control work over it (the held force times its
+    horizontal travel), then whether it stumbled (:func:`_stumble_reason`) or has left the
+    deck (its COM and every foot in contact past the far end), marked in row WS_REMOVE.
+    Returns the number of walkers marked."""
+    om, xi, Mm, tab = deck
+    nm = om.shape[0]
+    su = WS[WS_U]
+    sz = WS[WS_Z]
+    sud = WS[WS_UD]
+    szd = WS[WS_ZD]
+    fc_ = WS[WS_FC]
+    ugrid_ = WS[WS_UGRID]
+    awc_ = WS[WS_WCTRL]
+    awcd_ = WS[WS_WCTRL_DECK]
+    rm_ = WS[WS_REMOVE]
+    bnd0 = _deck_bound(Yb, DK[DK_PHIMAX], nm)
+    n_rm = 0
+    for a in range(n):
+        j = act[a]
+        # control work over the step: F (held) times the horizontal travel
+        dw = fc_[a] * (su[a] - ugrid_[a])
+        awc_[a] += dw
+        if ugrid_[a] >= 0.0 and ugrid_[a] <= span:
+            awcd_[a] += dw
+        l0 = WS[WS_L0, a]
+        single = WS[WS_DS, a] == 0.0
+        reason = R_NONE
+        if sz[a] >= 0.5 * l0 and sud[a] > 0.0:
+            Ls = _leg_length(su[a], sz[a], WS[WS_XL, a], _modal_sum(PL, a, Yb, nm)) if need_eval else WS[WS_LL, a]
+            below = False
+            if single and Ls < l0 and (not gait_mode or PD[A_NTD, j] < 1.0) and szd[a] < 0.0:
+                hz = _tip_height(sz[a], l0, WS[WS_SIN, a])
+                if hz <= bnd0:
+                    # descending with the swing-leg tip already below the deck: the apex
+                    # stayed below the touch-down height
+                    below = hz - _w_at(su[a] + l0 * WS[WS_COS, a], Yb, nm, kind, tab, span) <= 0.0
+            reason = _stumble_reason(sz[a], sud[a], szd[a], l0, Ls, single, below)
+        else:
+            reason = _stumble_reason(sz[a], sud[a], szd[a], l0, 0.0, single, False)
+        if reason != R_NONE:
+            rm_[a] = 1.0 + reason
+            n_rm += 1
+            continue
+        xmin = WS[WS_XL, a]
+        if not single:
+            xmin = min(xmin, WS[WS_XT, a])
+        if su[a] > span and xmin > span:
+            rm_[a] = -1.0
+            n_rm += 1
+        else:
+            rm_[a] = 0.0
+    return n_rm
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
+def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, n):
+    """Grid steps of run() with a fixed set of n walkers on the deck.
+
+    opts: (dt, n_steps_max, integrator, control law, record every, recorded walker,
+    gait mode, repair from); deck: (omega, xi, modal masses, shape table); walkers: (PD,
+    PI); stats: (shapes at the stations, ST, ring); rec: the records; work: (WS, DK, PL,
+    PT, act, pos, wk, wkb, PF, IS). Returns (to run) when an arrival is due, when walkers
+    are to leave (marked in row WS_REMOVE of WS), on a stop request or at the last step.
+    The number of walkers is constant here, so the runtime alias checks that guard the
+    vectorised loops over the walkers are computed once per call, not in every step.
+    """
+    dt, n_steps_max, integ, ctrl, rec_every, rec_ped, gait_mode, n_repair = opts
+    # every array through an unowned copy (no reference counting in the loop, see _unowned)
+    PD, PI = _unowned(walkers[0]), _unowned(walkers[1])
+    phi_st, ST, ring = _unowned(stats[0]), _unowned(stats[1]), _unowned(stats[2])
+    rec = (_unowned(rec[0]), _unowned(rec[1]), _unowned(rec[2]), _unowned(rec[3]), _unowned(rec[4]))
+    deck = (_unowned(deck[0]), _unowned(deck[1]), _unowned(deck[2]), _unowned(deck[3]))
+    WS, DK, PL, PT = _unowned(work[0]), _unowned(work[1]), _unowned(work[2]), _unowned(work[3])
+    act, pos, wk, wkb, PF, IS = (_unowned(work[4]), _unowned(work[5]), _unowned(work[6]), _unowned(work[7]),
+                                 _unowned(work[8]), _unowned(work[9]))
+    Yb, Vb, EVLOG, C = _unowned(Yb), _unowned(Vb), _unowned(EVLOG), _unowned(C)
+    nm = deck[0].shape[0]
+    N = PD.shape[1]
+    cont = ctrl == CTRL_CONTINUOUS
+    paper = ctrl == CTRL_PAPER
+    rk4 = integ == INT_RK4
+    # events repaired walker by walker (RK4, crowds of n_repair walkers or more on the deck)
+    rep = rk4 and n >= n_repair
+    diag = C.shape[0] > NC
     # vectorised loops run over nv >= n slots (a multiple of 8), so that no walker
     # falls into the scalar remainder of a vector loop; the extra slots hold copies
     # of slot 0 with no mode shapes and are never read back (loads on the deck,
     # events, statistics and checks run over the n walkers only)
     nv = n
     if n >= _NVEC:
-        nv = min(((n + 7) // 8) * 8, NW)
+        nv = min(((n + 7) // 8) * 8, WS.shape[1])
         for r in range(NWS):
             for a in range(n, nv):
                 WS[r, a] = WS[r, 0]
@@ -1131,9 +1969,7 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
         t = step * dt
         if nxt < N and PD[P_T_ARRIVE, nxt] <= t + 1e-12 * dt:
             break
-        # ------------------------------------------------------------------------
-        # one grid step [t, t + dt]: intervals between located events
-        # ------------------------------------------------------------------------
+        # ---- one grid step [t, t + dt]: intervals between located events ----
         tt = t
         h_left = dt
         have_k1 = not need_eval
@@ -1148,123 +1984,12 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
         npol = 0
         while True:
             if stats_pending and have_k1:
-                # grid point: energy, control force (paper eq. 5 with du = u' dt, held
-                # over the step), first stage, per-walker statistics on the deck
-                for a in range(n):
-                    u = su[a]
-                    if paper:
-                        ud = sud[a]
-                        zd = szd[a]
-                        m = m_[a]
-                        E = 0.5 * m * (ud * ud + zd * zd) + m * G * sz[a] + espr_[a]
-                        du = ud * dt
-                        fc = (e0_[a] - E) / du if du > 1e-12 else 0.0
-                        # first stage with the new force (it was evaluated with the old one)
-                        kudd[a] += (fc - fc_[a]) * im_[a]
-                    elif cont:
-                        fc = fce_[a]
-                    else:
-                        fc = 0.0
-                    fc_[a] = fc
-                    ugrid_[a] = u
-                    if u >= 0.0 and u <= span:
-                        atdeck_[a] += dt
-                        afsum_[a] += fc * dt
-                        if abs(fc) > afmax_[a]:
-                            afmax_[a] = abs(fc)
-                        grf = plz_[a] + ptz_[a]  # total vertical ground reaction on the walker
-                        if grf > agrf_[a]:
-                            agrf_[a] = grf
-                # deck response at stations
-                ndeck = 0
-                for a in range(n):
-                    if su[a] >= 0.0 and su[a] <= span:
-                        ndeck += 1
-                ir = C[C_RING]
-                rec_now = step % rec_every == 0
-                for s in range(nst):
-                    w = 0.0
-                    acc = 0.0
-                    for i in range(nm):
-                        w += phi_st[s, i] * Yb[i]
-                        acc += phi_st[s, i] * A0[i]
-                    if abs(w) > ST[ST_MAXW, s]:
-                        ST[ST_MAXW, s] = abs(w)
-                    if abs(acc) > ST[ST_MAXA, s]:
-                        ST[ST_MAXA, s] = abs(acc)
-                    ST[ST_SUMW2, s] += w * w
-                    ST[ST_SUMA2, s] += acc * acc
-                    ST[ST_N, s] += 1.0
-                    if nwin > 0:
-                        ST[ST_RINGSUM, s] += acc * acc - ring[ir, s]
-                        ring[ir, s] = acc * acc
-                    if rec_now:
-                        nr = C[C_NREC]
-                        if nr < n_rec_max:
-                            REC_ST[nr, 2 * s] = w
-                            REC_ST[nr, 2 * s + 1] = acc
-                if nwin > 0:
-                    C[C_RING] = ir + 1 if ir + 1 < nwin else 0
-                    C[C_NRING] += 1
-                    if C[C_RING] == 0:
-                        # exact re-summation once per window keeps the running sum free of drift
-                        for s in range(nst):
-                            tot = 0.0
-                            for q in range(nwin):
-                                tot += ring[q, s]
-                            ST[ST_RINGSUM, s] = tot
-                    if C[C_NRING] >= nwin:
-                        for s in range(nst):
-                            r = math.sqrt(max(ST[ST_RINGSUM, s], 0.0) / nwin)
-                            if r > ST[ST_MAXRMS, s]:
-                                ST[ST_MAXRMS, s] = r
-                if rec_now:
-                    nr = C[C_NREC]
-                    if nr < n_rec_max:
-                        REC_T[nr] = t
-                        REC_N[nr] = ndeck
-                        for i in range(nm):
-                            REC_YV[nr, i] = Yb[i]
-                            REC_YV[nr, nm + i] = Vb[i]
-                            REC_YV[nr, 2 * nm + i] = A0[i]
-                        if rec_ped >= 0 and nr < n_rec_p:
-                            j = rec_ped
-                            ph_j = PI[I_PHASE, j]
-                            REC_P[nr, RP_PHASE] = ph_j
-                            if ph_j == PH_SINGLE or ph_j == PH_DOUBLE:
-                                a = pos[j]
-                                lead = PI[I_LEAD, j]
-                                gl = plz_[a]
-                                gt = ptz_[a] if ph_j == PH_DOUBLE else 0.0
-                                g0 = gl if lead == 0 else gt
-                                g1 = gt if lead == 0 else gl
-                                m = m_[a]
-                                REC_P[nr, RP_U] = su[a]
-                                REC_P[nr, RP_Z] = sz[a]
-                                REC_P[nr, RP_UD] = sud[a]
-                                REC_P[nr, RP_ZD] = szd[a]
-                                REC_P[nr, RP_UDD] = kudd[a]
-                                REC_P[nr, RP_ZDD] = kzdd[a]
-                                REC_P[nr, RP_GRF0] = g0 * PD[F_ON0, j]
-                                REC_P[nr, RP_GRF1] = g1 * PD[F_ON1, j]
-                                REC_P[nr, RP_FC] = fc_[a]
-                                REC_P[nr, RP_E] = 0.5 * m * (sud[a] ** 2 + szd[a] ** 2) + m * G * sz[a] + espr_[a]
-                                REC_P[nr, RP_LEAD] = lead
-                                REC_P[nr, RP_X0] = PD[F_X0, j] if PD[F_ON0, j] > 0 else np.nan
-                                REC_P[nr, RP_X1] = PD[F_X1, j] if PD[F_ON1, j] > 0 else np.nan
-                            else:
-                                for r in range(NRP):
-                                    if r != RP_PHASE:
-                                        REC_P[nr, r] = np.nan
-                        C[C_NREC] = nr + 1
-                C[C_STEPS] += 1
-                C[C_PEDSTEPS] += n
+                _grid_point(step, t, dt, n, paper, cont, span, WS, deck, Yb, Vb, DK, phi_st, ST, ring, rec,
+                            rec_every, rec_ped, PD, PI, pos, C)
                 stats_pending = False
-            # --------------------------------------------------------------------
-            # integrate the interval [tt, tt + h] from the start state: RK4 stages or
-            # Newmark iterations, then (for a whole interval) the derivatives at its
-            # end, which are the next step's first stage. One evaluation site.
-            # --------------------------------------------------------------------
+            # ---- integrate [tt, tt + h] from its start: RK4 stages or Newmark
+            # iterations, then (for a whole interval) the derivatives at its end, which
+            # are the next step's first stage ----
             h = h_left if job == _J_FULL else hc
             want_end = job == _J_FULL
             stage = STAGE_2 if have_k1 else STAGE_START
@@ -1274,230 +1999,15 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
             while True:
                 if need_init:
                     need_init = False
-                    if rk4:
-                        wgt = h / 6.0
-                        cn = 0.5 * h
-                        for a in range(nv):
-                            u1[a] = su[a] + wgt * sud[a]
-                            z1[a] = sz[a] + wgt * szd[a]
-                            ud1[a] = sud[a] + wgt * kudd[a]
-                            zd1[a] = szd[a] + wgt * kzdd[a]
-                        for a in range(nv):
-                            eu[a] = su[a] + cn * sud[a]
-                            ez[a] = sz[a] + cn * szd[a]
-                            eud[a] = sud[a] + cn * kudd[a]
-                            ezd[a] = szd[a] + cn * kzdd[a]
-                        for i in range(nm):
-                            Y1[i] = Yb[i] + wgt * Vb[i]
-                            V1[i] = Vb[i] + wgt * A0[i]
-                            SY[i] = Yb[i] + cn * Vb[i]
-                            SV[i] = Vb[i] + cn * A0[i]
-                    else:
-                        for i in range(nm):
-                            ab[i] = A0[i]
-                            sb[i] = 1.0 + h * xi[i] * om[i] + 0.25 * h * h * om[i] * om[i]
-                        for a in range(n):
-                            ap0[a] = kudd[a]
-                            ap1[a] = kzdd[a]
-                            # tangent at the start of the step
-                            m = m_[a]
-                            k = k_[a]
-                            l0 = l0_[a]
-                            c = c_[a]
-                            kxx = 0.0
-                            kxz = 0.0
-                            kzz = 0.0
-                            cxx = 0.0
-                            cxz = 0.0
-                            czz = 0.0
-                            nlegs = 2 if ds_[a] > 0.0 else 1
-                            for leg in range(nlegs):
-                                if leg == 0:
-                                    rx = su[a] - xl_[a]
-                                    rz = sz[a] - _modal_sum(PL, a, Yb, nm)
-                                else:
-                                    rx = su[a] - xt_[a]
-                                    rz = sz[a] - _modal_sum(PT, a, Yb, nm)
-                                L = math.sqrt(rx * rx + rz * rz)
-                                ex = rx / L
-                                ezz = rz / L
-                                fa_l = k * (l0 - L) / L
-                                kxx += k * ex * ex - fa_l * (1.0 - ex * ex)
-                                kxz += k * ex * ezz + fa_l * ex * ezz
-                                kzz += k * ezz * ezz - fa_l * (1.0 - ezz * ezz)
-                                cxx += c * ex * ex
-                                cxz += c * ex * ezz
-                                czz += c * ezz * ezz
-                            s11 = 1.0 + (0.5 * h * cxx + 0.25 * h * h * kxx) / m
-                            s12 = (0.5 * h * cxz + 0.25 * h * h * kxz) / m
-                            s22 = 1.0 + (0.5 * h * czz + 0.25 * h * h * kzz) / m
-                            det = s11 * s22 - s12 * s12
-                            si0[a] = s22 / det
-                            si1[a] = -s12 / det
-                            si2[a] = -s12 / det
-                            si3[a] = s11 / det
-                        need_trial = True
+                    _interval_start(rk4, h, n, nv, WS, DK, deck, Yb, Vb, PL, PT)
+                    need_trial = not rk4
                 if need_trial:
                     need_trial = False
-                    hh = 0.25 * h * h
-                    for a in range(n):
-                        eu[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
-                        ez[a] = sz[a] + h * szd[a] + hh * (kzdd[a] + ap1[a])
-                        eud[a] = sud[a] + 0.5 * h * (kudd[a] + ap0[a])
-                        ezd[a] = szd[a] + 0.5 * h * (kzdd[a] + ap1[a])
-                    for i in range(nm):
-                        SY[i] = Yb[i] + h * Vb[i] + hh * (A0[i] + ab[i])
-                        SV[i] = Vb[i] + 0.5 * h * (A0[i] + ab[i])
+                    _newmark_trial(h, n, WS, DK, Yb, Vb, nm)
+                _stage_state(stage, nv, WS, DK, Yb, Vb, nm)
+                _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, DK, deck, Yb, Vb, PL, PT)
                 if stage == STAGE_START:
-                    for a in range(nv):
-                        eu[a] = su[a]
-                        ez[a] = sz[a]
-                        eud[a] = sud[a]
-                        ezd[a] = szd[a]
-                    for i in range(nm):
-                        SY[i] = Yb[i]
-                        SV[i] = Vb[i]
-                elif stage == STAGE_END:
-                    for a in range(nv):
-                        eu[a] = u1[a]
-                        ez[a] = z1[a]
-                        eud[a] = ud1[a]
-                        ezd[a] = zd1[a]
-                    for i in range(nm):
-                        SY[i] = Y1[i]
-                        SV[i] = V1[i]
-                # ---- evaluation of the whole system at (eu, ez, eud, ezd; SY, SV) ----
-                if n >= _NVEC:
-                    if nm > 0:
-                        y = SY[0]
-                        v = SV[0]
-                        for a in range(nv):
-                            p = PL[0, a]
-                            q = PT[0, a]
-                            wl_[a] = p * y
-                            wdl_[a] = p * v
-                            wt_[a] = q * y
-                            wdt_[a] = q * v
-                        for i in range(1, nm):
-                            y = SY[i]
-                            v = SV[i]
-                            for a in range(nv):
-                                p = PL[i, a]
-                                q = PT[i, a]
-                                wl_[a] += p * y
-                                wdl_[a] += p * v
-                                wt_[a] += q * y
-                                wdt_[a] += q * v
-                    else:
-                        for a in range(nv):
-                            wl_[a] = 0.0
-                            wdl_[a] = 0.0
-                            wt_[a] = 0.0
-                            wdt_[a] = 0.0
-                    # (LLVM vectorises these loops only with few arrays written in each:
-                    # the stage loop writes four, the extra outputs at the ends of an
-                    # interval come from a second pass)
-                    for a in range(nv):
-                        fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
-                            eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
-                            k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-                        if cont:
-                            fcv = _f_continuous(pdiss, pdeck, eud[a])
-                        else:
-                            fcv = fc_[a]
-                        dudd[a] = (fx + fcv) * im_[a]
-                        dzdd[a] = fz * im_[a] - G
-                        plz_[a] = plz
-                        ptz_[a] = ptz
-                    # (at the start of an interval after an event only the first stage is needed)
-                    ext = stage == STAGE_END or (stage == STAGE_START and stats_pending)
-                    if ext and cont:
-                        for a in range(nv):
-                            fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
-                                eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
-                                k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-                            ll_[a] = L
-                            lt_[a] = Lt
-                            espr_[a] = espr
-                            fce_[a] = _f_continuous(pdiss, pdeck, eud[a])
-                    elif ext:
-                        # leg lengths and spring energy only (no division)
-                        for a in range(nv):
-                            rx = eu[a] - xl_[a]
-                            rz = ez[a] - wl_[a]
-                            L = math.sqrt(rx * rx + rz * rz)
-                            rx = eu[a] - xt_[a]
-                            rz = ez[a] - wt_[a]
-                            Lt = math.sqrt(rx * rx + rz * rz)
-                            dl = l0_[a] - L
-                            dtr = l0_[a] - Lt
-                            ll_[a] = L
-                            lt_[a] = Lt
-                            espr_[a] = 0.5 * k_[a] * (dl * dl + ds_[a] * (dtr * dtr))
-                            fce_[a] = fc_[a]
-                    for i in range(nm):
-                        q = 0.0
-                        for a in range(n):
-                            q += plz_[a] * PL[i, a] + ptz_[a] * PT[i, a]
-                        Q[i] = -q
-                else:
-                    # (Q is zero here: the loop over the modes below resets it)
-                    for a in range(n):
-                        wl = 0.0
-                        wdl = 0.0
-                        wt = 0.0
-                        wdt = 0.0
-                        for i in range(nm):
-                            p = PL[i, a]
-                            q = PT[i, a]
-                            wl += p * SY[i]
-                            wdl += p * SV[i]
-                            wt += q * SY[i]
-                            wdt += q * SV[i]
-                        fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(
-                            eu[a], ez[a], eud[a], ezd[a], xl_[a], wl, wdl, xt_[a], wt, wdt,
-                            k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-                        if cont:
-                            fcv = _f_continuous(pdiss, pdeck, eud[a])
-                        else:
-                            fcv = fc_[a]
-                        dudd[a] = (fx + fcv) * im_[a]
-                        dzdd[a] = fz * im_[a] - G
-                        plz_[a] = plz
-                        ptz_[a] = ptz
-                        ll_[a] = L
-                        lt_[a] = Lt
-                        espr_[a] = espr
-                        fce_[a] = fcv
-                        for i in range(nm):
-                            Q[i] -= plz * PL[i, a] + ptz * PT[i, a]
-                # deck accelerations, in one loop over the modes with their RK4 update after
-                # stages 1-3 (few loops over the modes: with three modes each loop's set-up
-                # costs as much as its work); Q is reset for the next evaluation
-                upd = rk4 and stage >= STAGE_2 and stage <= STAGE_4
-                wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
-                cn = 0.5 * h if stage == STAGE_2 else h
-                for i in range(nm):
-                    da = Q[i] / Mm[i] - 2.0 * xi[i] * om[i] * SV[i] - om[i] * om[i] * SY[i]
-                    Q[i] = 0.0
-                    DA[i] = da
-                    if upd:
-                        vs = SV[i]
-                        Y1[i] += wgt * vs
-                        V1[i] += wgt * da
-                        SY[i] = Yb[i] + cn * vs
-                        SV[i] = Vb[i] + cn * da
-                if rep:
-                    # the stage's deck accelerations, for the repair of a walker's events
-                    for i in range(nm):
-                        DK[DK_STAGE_A + stage, i] = DA[i]
-                # ---- use of the evaluation ----
-                if stage == STAGE_START:
-                    for a in range(nv):
-                        kudd[a] = dudd[a]
-                        kzdd[a] = dzdd[a]
-                    for i in range(nm):
-                        A0[i] = DA[i]
+                    _first_stage(nv, WS, DK, nm)
                     have_k1 = True
                     if stats_pending:
                         break
@@ -1507,50 +2017,19 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                 if stage == STAGE_END:
                     break
                 if rk4:
-                    for a in range(nv):
-                        u1[a] += wgt * eud[a]
-                        z1[a] += wgt * ezd[a]
-                        ud1[a] += wgt * dudd[a]
-                        zd1[a] += wgt * dzdd[a]
-                    for a in range(nv):
-                        ku = eud[a]
-                        kz = ezd[a]
-                        eu[a] = su[a] + cn * ku
-                        ez[a] = sz[a] + cn * kz
-                        eud[a] = sud[a] + cn * dudd[a]
-                        ezd[a] = szd[a] + cn * dzdd[a]
+                    _rk4_walkers(stage, h, nv, WS)
                     if stage < STAGE_4:
                         stage += 1
                         continue
                 else:
-                    dmax = 0.0
-                    for a in range(n):
-                        r1 = ap0[a] - dudd[a]
-                        r2 = ap1[a] - dzdd[a]
-                        d1 = -(si0[a] * r1 + si1[a] * r2)
-                        d2 = -(si2[a] * r1 + si3[a] * r2)
-                        ap0[a] += d1
-                        ap1[a] += d2
-                        dmax = max(dmax, abs(d1), abs(d2))
-                    for i in range(nm):
-                        d = -(ab[i] - DA[i]) / sb[i]
-                        ab[i] += d
-                        dmax = max(dmax, abs(d))
+                    dmax = _newmark_iterate(n, WS, DK, nm)
                     if not (dmax < 1e-10 or it_nm == 99):
                         it_nm += 1
                         need_trial = True
                         continue
                     if not dmax < 1e-10:
                         C[C_NEWTON_FAIL] += 1
-                    hh = 0.25 * h * h
-                    for a in range(n):
-                        u1[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
-                        z1[a] = sz[a] + h * szd[a] + hh * (kzdd[a] + ap1[a])
-                        ud1[a] = sud[a] + 0.5 * h * (kudd[a] + ap0[a])
-                        zd1[a] = szd[a] + 0.5 * h * (kzdd[a] + ap1[a])
-                    for i in range(nm):
-                        Y1[i] = Yb[i] + h * Vb[i] + hh * (A0[i] + ab[i])
-                        V1[i] = Vb[i] + 0.5 * h * (A0[i] + ab[i])
+                    _newmark_end(h, n, WS, DK, Yb, Vb, nm)
                 if want_end:
                     stage = STAGE_END
                     continue
@@ -1558,115 +2037,13 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
             if stats_pending:
                 continue
             if job == _J_FULL:
-                # ---- events inside [tt, tt + h]: each walker's event function changes
-                # sign from > 0 to <= 0 (touch-down only while descending at the end);
-                # instants from the quintic Hermite interpolant of the interval ----
-                bnd1 = 0.0
-                bnd0 = 0.0
-                for i in range(nm):
-                    bnd1 += abs(Y1[i]) * phimax[i]
-                    bnd0 += abs(Yb[i]) * phimax[i]
-                bnd1 = bnd1 * (1.0 + 1e-12) + 1e-300
-                bnd0 = bnd0 * (1.0 + 1e-12) + 1e-300
-                best = 2.0
-                a_b = -1
-                nrep = 0
-                th_stop = -1.0
-                for a in range(n):
-                    l0 = l0_[a]
-                    xf = 0.0
-                    # (in repair mode the deck's corrections can leave an event function
-                    # a rounding-level step below zero at the start: an event there)
-                    slip = False
-                    if ds_[a] == 0.0:
-                        j = act[a]
-                        if gait_mode and PD[A_NTD, j] >= 1.0:
-                            ev = EV_VLO
-                            xf = xl_[a]
-                            if xf - u1[a] > 0.0 or xf - su[a] <= 0.0:
-                                continue
-                        else:
-                            if zd1[a] >= 0.0:
-                                continue
-                            ev = EV_TD
-                            hz1 = z1[a] - l0 * sn_[a]
-                            if hz1 > bnd1:
-                                continue
-                            if hz1 - _w_at(u1[a] + l0 * cs_[a], Y1, nm, kind, tab, span) > 0.0:
-                                continue
-                            hz0 = sz[a] - l0 * sn_[a]
-                            if hz0 <= bnd0:
-                                g0 = hz0 - _w_at(su[a] + l0 * cs_[a], Yb, nm, kind, tab, span)
-                                if g0 <= 0.0:
-                                    if not (rep and g0 > -_EV_SLIP):
-                                        continue
-                                    slip = True
-                    else:
-                        ev = EV_TO
-                        xf = xt_[a]
-                        if l0 - lt_[a] > 0.0:
-                            continue
-                        rx = su[a] - xf
-                        rz = sz[a] - _modal_sum(PT, a, Yb, nm)
-                        g0 = l0 - math.sqrt(rx * rx + rz * rz)
-                        if g0 <= 0.0:
-                            if not (rep and g0 > -_EV_SLIP):
-                                continue
-                            slip = True
-                    if slip:
-                        th = 0.0
-                        gp = 0.0
-                    else:
-                        wk[WK_U0] = su[a]
-                        wk[WK_UD0] = sud[a]
-                        wk[WK_UDD0] = kudd[a]
-                        wk[WK_U1] = u1[a]
-                        wk[WK_UD1] = ud1[a]
-                        wk[WK_UDD1] = dudd[a]
-                        wk[WK_Z0] = sz[a]
-                        wk[WK_ZD0] = szd[a]
-                        wk[WK_ZDD0] = kzdd[a]
-                        wk[WK_Z1] = z1[a]
-                        wk[WK_ZD1] = zd1[a]
-                        wk[WK_ZDD1] = dzdd[a]
-                        wk[WK_L0] = l0
-                        wk[WK_SIN] = sn_[a]
-                        wk[WK_COS] = cs_[a]
-                        wk[WK_XF] = xf
-                        th, gp = _locate(ev, h, wk, Yb, Vb, A0, Y1, V1, DA, yth, nm, kind, tab, span, PT, a)
-                        if th < 0.0:
-                            # the interpolant does not resolve the sign change (|g| at the
-                            # rounding level at an end): take the end of the interval
-                            th = 1.0
-                            gp = 0.0
-                    if rep:
-                        # this walker alone through its events; the deck corrected below
-                        if nrep == 0:
-                            for i in range(nm):
-                                DK[DK_CY, i] = 0.0
-                                DK[DK_CV, i] = 0.0
-                                DK[DK_CA, i] = 0.0
-                        nrep += 1
-                        th_stop = _repair(a, ev, th, gp, tt, h, cont, gait_mode, WS, PL, PT, PD, PI, act,
-                                          EVLOG, C, om, xi, Mm, nm, kind, tab, span, Yb, Vb, A0, Y1, V1,
-                                          DA, DK, PF, wk, yth, scratch)
-                        if th_stop >= 0.0:
-                            break
-                        continue
-                    if th < best:
-                        best = th
-                        a_b = a
-                        ev_b = ev
-                        gp_b = gp
-                        for q in range(16):
-                            wkb[q] = wk[q]
+                # ---- events inside the interval ----
+                a_b, ev_b, best, gp_b, nrep, th_stop = _screen_events(tt, h, n, gait_mode, rep, cont, WS, DK, deck,
+                                                                      kind, span, Yb, Vb, PL, PT, PD, PI, act,
+                                                                      EVLOG, C, wk, wkb, PF)
                 if th_stop >= 0.0:
                     # gait mode: the run stops at the walker's event
-                    for a in range(n):
-                        su[a] = u1[a]
-                        sz[a] = z1[a]
-                        sud[a] = ud1[a]
-                        szd[a] = zd1[a]
+                    _take_interval(n, WS, DK, Yb, Vb, 0, False)
                     for i in range(nm):
                         Yb[i] = DK[DK_S1Y, i]
                         Vb[i] = DK[DK_S1V, i]
@@ -1675,29 +2052,18 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                     break
                 if nrep > 0:
                     for i in range(nm):
-                        Y1[i] += DK[DK_CY, i]
-                        V1[i] += DK[DK_CV, i]
-                        DA[i] += DK[DK_CA, i]
+                        DK[DK_Y1, i] += DK[DK_CY, i]
+                        DK[DK_V1, i] += DK[DK_CV, i]
+                        DK[DK_DA, i] += DK[DK_CA, i]
                 if a_b < 0:
                     # no event: accept the interval
-                    for a in range(nv):
-                        su[a] = u1[a]
-                        sz[a] = z1[a]
-                        sud[a] = ud1[a]
-                        szd[a] = zd1[a]
-                    for a in range(nv):
-                        kudd[a] = dudd[a]
-                        kzdd[a] = dzdd[a]
-                    for i in range(nm):
-                        Yb[i] = Y1[i]
-                        Vb[i] = V1[i]
-                        A0[i] = DA[i]
+                    _take_interval(nv, WS, DK, Yb, Vb, nm, True)
                     need_eval = False
                     break
                 for i in range(nm):
-                    YE[i] = Y1[i]
-                    VE[i] = V1[i]
-                    AE[i] = DA[i]
+                    DK[DK_YE, i] = DK[DK_Y1, i]
+                    DK[DK_VE, i] = DK[DK_V1, i]
+                    DK[DK_AE, i] = DK[DK_DA, i]
                 h_int = h
                 th_b = best
                 hc = th_b * h_int
@@ -1706,105 +2072,37 @@ def _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
                 continue
             # ---- substep to the event instant: residual, Newton polish if needed ----
             a = a_b
-            g_act = _g_state(ev_b, u1[a], z1[a], l0_[a], sn_[a], cs_[a], wkb[WK_XF], Y1, nm, kind, tab,
-                             span, PT, a)
-            if abs(g_act) > _EV_TOL and npol < 8 and gp_b != 0.0:
-                thn = th_b - g_act / gp_b
-                if thn > 0.0 and thn <= 1.0:
-                    th_b = thn
-                    hc = th_b * h_int
-                    npol += 1
-                    if diag:
-                        C[NC + 1] += 1
-                    continue
+            g_act = _g_state(ev_b, WS[WS_U1, a], WS[WS_Z1, a], WS[WS_L0, a], WS[WS_SIN, a], WS[WS_COS, a],
+                             wkb[WK_XF], DK[DK_Y1], nm, kind, deck[3], span, PT, a)
+            thn = _newton_polish(th_b, g_act, gp_b, npol)
+            if thn >= 0.0:
+                th_b = thn
+                hc = th_b * h_int
+                npol += 1
+                if diag:
+                    C[NC + 1] += 1
+                continue
             if abs(g_act) > _EV_TOL:
                 C[C_ROOT_FAIL] += 1
             if diag:
                 C[NC] = max(C[NC], np.int64(min(abs(g_act), 1.0) * 1e18))
-            for a in range(nv):
-                su[a] = u1[a]
-                sz[a] = z1[a]
-                sud[a] = ud1[a]
-                szd[a] = zd1[a]
-            for i in range(nm):
-                Yb[i] = Y1[i]
-                Vb[i] = V1[i]
+            _take_interval(nv, WS, DK, Yb, Vb, nm, False)
             tt += hc
             h_left -= hc
             C[C_EVENTS_LOCATED] += 1
             # ---- switch the contact of walker a_b at tt ----
-            _switch(a_b, ev_b, tt, su[a_b], sz[a_b], WS, PL, PT, PD, PI, act, EVLOG, C, Yb, nm, kind, tab,
-                    span, scratch)
-            if C[C_STOP] != 0:
-                need_eval = True
-                break
-            if h_left <= 1e-12 * dt:
+            _switch(a_b, ev_b, tt, WS[WS_U, a_b], WS[WS_Z, a_b], WS, PL, PT, PD, PI, act, EVLOG, C, Yb, nm, kind,
+                    deck[3], span, DK[DK_SCRATCH])
+            if C[C_STOP] != 0 or h_left <= 1e-12 * dt:
                 need_eval = True
                 break
             have_k1 = False
             job = _J_FULL
         step += 1
-        t = step * dt
         if C[C_STOP] != 0:
             break
-        # ------------------------------------------------------------------------
-        # end-of-step checks: control work, stumbles, leaving the deck
-        # ------------------------------------------------------------------------
-        bnd0 = 0.0
-        for i in range(nm):
-            bnd0 += abs(Yb[i]) * phimax[i]
-        bnd0 = bnd0 * (1.0 + 1e-12) + 1e-300
-        n_rm = 0
-        a = 0
-        while a < n:
-            j = act[a]
-            # control work over the step: F (held) times the horizontal travel
-            dw = fc_[a] * (su[a] - ugrid_[a])
-            awc_[a] += dw
-            if ugrid_[a] >= 0.0 and ugrid_[a] <= span:
-                awcd_[a] += dw
-            l0 = l0_[a]
-            reason = R_NONE
-            if sz[a] < 0.5 * l0:
-                reason = R_LOW
-            elif sud[a] <= 0.0:
-                reason = R_STOPPED
-            else:
-                if need_eval:
-                    rx = su[a] - xl_[a]
-                    rz = sz[a] - _modal_sum(PL, a, Yb, nm)
-                    Ls = math.sqrt(rx * rx + rz * rz)
-                else:
-                    Ls = ll_[a]
-                if ds_[a] == 0.0:
-                    if Ls >= l0:
-                        reason = R_TAKEOFF
-                    elif not gait_mode or PD[A_NTD, j] < 1.0:
-                        if szd[a] < 0.0:
-                            hz = sz[a] - l0 * sn_[a]
-                            if hz <= bnd0:
-                                if hz - _w_at(su[a] + l0 * cs_[a], Yb, nm, kind, tab, span) <= 0.0:
-                                    # descending with the swing-leg tip already below the deck:
-                                    # the apex stayed below the touch-down height
-                                    reason = R_CLEARANCE
-                elif Ls >= l0:
-                    reason = R_FLIGHT
-            done = False
-            if reason == R_NONE:
-                xmin = xl_[a]
-                if ds_[a] > 0.0:
-                    xmin = min(xmin, xt_[a])
-                if su[a] > span and xmin > span:
-                    done = True
-            if reason != R_NONE:
-                rm_[a] = 1.0 + reason
-                n_rm += 1
-            elif done:
-                rm_[a] = -1.0
-                n_rm += 1
-            else:
-                rm_[a] = 0.0
-            a += 1
+        # ---- end-of-step checks: control work, stumbles, leaving the deck ----
+        n_rm = _end_of_step(n, need_eval, gait_mode, span, WS, DK, deck, kind, Yb, PL, PD, act)
         if n_rm > 0:
             IS[IS_N_REMOVE] = n_rm
             break
@@ -1833,9 +2131,7 @@ def _write_back(a, j, WS, PL, PT, X, PD, PI, PHI, nm):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
-        PD, PI, PHI, X, Yb, Vb, phi_st, ST, ring, rec_every, REC_T, REC_ST, REC_YV,
-        REC_N, rec_ped, REC_P, EVLOG, C, gait_mode, n_repair):
+def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
     """Simulate walkers (sorted by arrival time) on the modal deck until all have left.
 
     Arrays are allocated by the caller; see the Python layer for their shapes.
@@ -1852,7 +2148,16 @@ def run(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
     interface is kept up to date at events and written back when a walker leaves
     and at the end. Arrivals and departures are handled here, the grid steps in
     between by _steps.
+
+    opts: (dt, n_steps_max, integrator, control law, record every, recorded walker,
+    gait mode, repair from); deck: (omega, xi, modal masses, shape table); walkers:
+    (PD, PI, PHI, X); stats: (shapes at the stations, ST, ring); rec: (REC_T, REC_ST,
+    REC_YV, REC_N, REC_P).
     """
+    dt, n_steps_max = opts[0], opts[1]
+    gait_mode = opts[6]
+    om, tab = deck[0], deck[3]
+    PD, PI, PHI, X = walkers
     N = PD.shape[1]
     nm = om.shape[0]
     NW = ((max(N, 1) + 7) // 8) * 8  # slots, padded for the vectorised loops
@@ -1868,6 +2173,7 @@ def run(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
     PF = np.zeros((2, 4))
     IS = np.zeros(4, np.int64)
     scratch = np.zeros(nmp)
+    work = (WS, DK, PL, PT, act, pos, wk, wkb, PF, IS)
     for i in range(nmp):
         DK[DK_PHIMAX, i] = 1.0
     if kind != SHAPE_SINE:
@@ -1941,9 +2247,7 @@ def run(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
         IS[IS_STEP] = step
         IS[IS_NEED_EVAL] = 1 if need_eval else 0
         IS[IS_NEXT] = nxt
-        _steps(dt, n_steps_max, integ, ctrl, om, xi, Mm, kind, tab, span,
-               PD, PI, X, Yb, Vb, phi_st, ST, ring, rec_every, REC_T, REC_ST, REC_YV,
-               REC_N, rec_ped, REC_P, EVLOG, C, gait_mode, n_repair, WS, DK, PL, PT, act, pos, wk, wkb, PF, IS, nact)
+        _steps(opts, deck, kind, span, (PD, PI), Yb, Vb, stats, rec, EVLOG, C, work, nact)
         step = IS[IS_STEP]
         need_eval = IS[IS_NEED_EVAL] != 0
         t = step * dt
@@ -2052,8 +2356,9 @@ def apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
     # literal-specialised copy of the whole kernel)
     opts = np.array([SHAPE_SINE, 1, -1, 1 << 40], np.int64)
     gm = opts[OPT_REC_EVERY] == 1
-    run(dt, nmax, integ, ctrl, e0, e0, e0, opts[OPT_KIND], tab, 1e9, PD, PI, PHI, X, Yb, Vb,
-        phi_st, ST, ring, opts[OPT_REC_EVERY], REC_T, REC_ST, REC_YV, REC_N, opts[OPT_REC_PED], REC_P, EVLOG, C, gm, opts[OPT_REPAIR])
+    run((dt, nmax, integ, ctrl, opts[OPT_REC_EVERY], opts[OPT_REC_PED], gm, opts[OPT_REPAIR]),
+        (e0, e0, e0, tab), opts[OPT_KIND], 1e9, (PD, PI, PHI, X), Yb, Vb, (phi_st, ST, ring),
+        (REC_T, REC_ST, REC_YV, REC_N, REC_P), EVLOG, C)
     if C[C_STOP] == 1:
         out[AM_Z] = X[X_Z, 0]
         out[AM_ZD] = X[X_ZD, 0]
@@ -2147,8 +2452,9 @@ def footfall(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n_td, T_guess, F, out
     # (integer options through an array, as in apex_map: one compiled copy of run)
     opts = np.array([SHAPE_SINE, 1, 0, 1 << 40, 0], np.int64)
     gm = opts[OPT_GAIT_MODE] == 1
-    run(dt, nmax, integ, ctrl, e0, e0, e0, opts[OPT_KIND], tab, 1e9, PD, PI, PHI, X, Yb, Vb,
-        phi_st, ST, ring, opts[OPT_REC_EVERY], REC_T, REC_ST, REC_YV, REC_N, opts[OPT_REC_PED], REC_P, EVLOG, C, gm, opts[OPT_REPAIR])
+    run((dt, nmax, integ, ctrl, opts[OPT_REC_EVERY], opts[OPT_REC_PED], gm, opts[OPT_REPAIR]),
+        (e0, e0, e0, tab), opts[OPT_KIND], 1e9, (PD, PI, PHI, X), Yb, Vb, (phi_st, ST, ring),
+        (REC_T, REC_ST, REC_YV, REC_N, REC_P), EVLOG, C)
     # touch-downs n_td .. n_td + 2, and the toe-offs of the feet of the first two
     t_td = np.full(3, np.nan)
     x_td = np.full(3, np.nan)

@@ -20,8 +20,11 @@ import math
 
 import numpy as np
 
-from . import _kernel as K
+from . import engine
+from .engine import G
+from .pedestrian import leg_damping_coefficient
 from .solver import SolverSettings
+from .walkers import Walkers
 
 __all__ = ["gait_map", "dimensionless_stiffness", "dimensionless_energy", "PAPER_WALKER_DIMENSIONLESS"]
 
@@ -30,16 +33,16 @@ log = logging.getLogger(__name__)
 
 def dimensionless_stiffness(k_leg, mass, leg_length):
     """``k~ = k l0 / (m g)`` [-] of a leg stiffness k [N/m], mass [kg] and leg length [m]."""
-    return np.asarray(k_leg, float) * np.asarray(leg_length, float) / (np.asarray(mass, float) * K.G)
+    return np.asarray(k_leg, float) * np.asarray(leg_length, float) / (np.asarray(mass, float) * G)
 
 
 def dimensionless_energy(energy, mass, leg_length):
     """``e~ = E0 / (m g l0)`` [-] of a walker's energy E0 [J] (gravity from z = 0)."""
-    return np.asarray(energy, float) / (np.asarray(mass, float) * K.G * np.asarray(leg_length, float))
+    return np.asarray(energy, float) / (np.asarray(mass, float) * G * np.asarray(leg_length, float))
 
 
 #: The paper's walker (80 kg, l0 1 m, k 19.29 kN/m, E0 820 J): k~ = 24.58, e~ = 1.0449.
-PAPER_WALKER_DIMENSIONLESS = {"stiffness": 19290.0 / (80.0 * K.G), "energy": 820.0 / (80.0 * K.G)}
+PAPER_WALKER_DIMENSIONLESS = {"stiffness": 19290.0 / (80.0 * G), "energy": 820.0 / (80.0 * G)}
 
 
 def _gaits_and_footfalls(theta0, kt, et, xi, l0, solver, mass=80.0):
@@ -50,17 +53,17 @@ def _gaits_and_footfalls(theta0, kt, et, xi, l0, solver, mass=80.0):
     theta0, kt, et, xi, l0 = (np.array(a, float).ravel() for a in
                               np.broadcast_arrays(*(np.asarray(a, float) for a in (theta0, kt, et, xi, l0))))
     m = np.full(theta0.size, float(mass))
-    k = kt * m * K.G / l0
-    E = et * m * K.G * l0
-    c = 2.0 * xi * np.sqrt(k * m)
-    g = find_gaits(m, k, l0, c, theta0, E, solver)
+    k = kt * m * G / l0
+    E = et * m * G * l0
+    w = Walkers(mass=m, leg_length=l0, damping_ratio=xi, theta0=theta0, k_leg=k, energy=E)
+    g = find_gaits(m, k, l0, w.c_leg, theta0, E, solver)
     ok = (g["status"] == 0) & np.isfinite(g["apex_height"])
     out = {key: np.full(theta0.size, np.nan) for key in
            ("step_frequency", "speed", "dlf1", "dlf2", "dlf3", "apex_height", "slope", "step_length")}
     out["stable"] = np.zeros(theta0.size, bool)
     if ok.any():
         i = np.flatnonzero(ok)
-        ff = footfalls_exact(m[i], k[i], l0[i], c[i], theta0[i], E[i], g["apex_height"][i], g["step_time"][i], solver)
+        ff = footfalls_exact(w.take(i).replace(apex_height=g["apex_height"][i], step_time=g["step_time"][i]), solver)
         v = ff.valid
         j = i[v]
         out["stable"][j] = True
@@ -198,7 +201,7 @@ class ReachTable:
         lk = np.log(g["stiffness"].values)[idx[:, 1]]
         e = g["energy"].values[idx[:, 2]]
         sl = tuple(idx.T) + (0,)
-        out = np.stack([g["step_frequency"].values[sl] / math.sqrt(K.G), g["speed"].values[sl] / math.sqrt(K.G),
+        out = np.stack([g["step_frequency"].values[sl] / math.sqrt(G), g["speed"].values[sl] / math.sqrt(G),
                         g["dlf1"].values[sl]], axis=1)
         return cls(idx, np.stack([th, lk, e], axis=1), out, g["apex_height"].values[sl], ok.shape, damping_ratio,
                    solver)
@@ -286,7 +289,9 @@ def reach_table(damping_ratio, solver: SolverSettings = SolverSettings()) -> Rea
     from . import __version__
     from .crowd_sim import _cache_dir
 
-    key = repr((__version__, "reach", float(damping_ratio), solver.dt, solver.integrator, solver.control,
+    from .engine import KERNEL_FINGERPRINT
+
+    key = repr((__version__, KERNEL_FINGERPRINT, "reach", float(damping_ratio), solver.dt, solver.integrator, solver.control,
                 {k: [round(x, 12) for x in v] for k, v in REACH_GRID.items()}))
     if key in _REACH_CACHE:
         return _REACH_CACHE[key]
@@ -311,33 +316,29 @@ def _exact(params, z0, m, l0, xi, solver):
     """Exact gaits and footfalls of walkers of dimensionless parameters (n, 3: theta0,
     log k~, e~), mass m [kg], leg length l0 [m], damping ratio xi; the gait search starts
     from apex estimates z0 [m] (the full search where that fails). Returns (k, E, c,
-    gait result rows (n, 11) as find_gaits', Footfalls, achieved (n, 3): f [Hz], v [m/s],
-    DLF1, NaN where there is no gait)."""
-    from .gait import N_SCAN
+    gaits (:data:`hsi_crowd.engine.GAIT_DTYPE`), Footfalls, the rows of the walkers with a
+    stable gait, achieved (n, 3): f [Hz], v [m/s], DLF1, NaN where there is no gait)."""
     from .paired import footfalls_exact
 
     n = params.shape[0]
     theta0 = params[:, 0]
-    k = np.exp(params[:, 1]) * m * K.G / l0
-    E = params[:, 2] * m * K.G * l0
-    c = 2.0 * xi * np.sqrt(k * m)
-    res = np.full((n, 11), np.nan)
-    res[:, 8] = 1.0
+    k = np.exp(params[:, 1]) * m * G / l0
+    E = params[:, 2] * m * G * l0
+    c = leg_damping_coefficient(xi, k, m)
+    res = engine.empty_gaits(n)
     have = np.flatnonzero(np.all(np.isfinite(params), axis=1) & np.isfinite(z0))
     cols = [np.ascontiguousarray(a[have]) for a in (z0, m, k, l0, c, theta0, E)]
-    sub = np.zeros((have.size, 11))
-    K.refine_gaits(*cols, solver.dt, solver.integrator_code, solver.control_code, sub)
-    redo = np.flatnonzero(sub[:, 8] != 0)
+    sub = engine.refine_gaits(*cols, solver)
+    redo = np.flatnonzero(sub["status"] != engine.GAIT_STABLE)
     if redo.size:  # the full search where the estimate did not lead to a fixed point
-        r2 = np.zeros((redo.size, 11))
-        K.find_gaits(*(np.ascontiguousarray(a[redo]) for a in cols[1:]), solver.dt, solver.integrator_code,
-                     solver.control_code, N_SCAN, r2)
-        sub[redo] = r2
+        sub[redo] = engine.find_gaits(*(a[redo] for a in cols[1:]), solver)
     res[have] = sub
-    stable = (res[:, 8] == 0) & np.isfinite(res[:, 0])
+    stable = (res["status"] == engine.GAIT_STABLE) & np.isfinite(res["apex_height"])
     achieved = np.full((n, 3), np.nan)
     i = np.flatnonzero(stable)
-    ff = footfalls_exact(m[i], k[i], l0[i], c[i], theta0[i], E[i], res[i, 0], res[i, 2], solver)
+    ff = footfalls_exact(Walkers(mass=m[i], leg_length=l0[i], damping_ratio=np.broadcast_to(xi, (n,))[i],
+                                 theta0=theta0[i], k_leg=k[i], energy=E[i], apex_height=res["apex_height"][i],
+                                 step_time=res["step_time"][i]), solver)
     ok = ff.valid
     achieved[i[ok]] = np.column_stack([ff.step_frequency[ok], ff.speed[ok], ff.dlf[ok, 1]])
     return k, E, c, res, ff, i, achieved
@@ -357,7 +358,7 @@ class _Best:
         self.targets, self.scales = targets, scales
         self.params = np.full((n, 3), np.nan)
         self.k, self.E, self.c = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-        self.res = np.full((n, 11), np.nan)
+        self.res = engine.empty_gaits(n)
         self.ach = np.full((n, 3), np.nan)
         self.cost = np.full(n, np.inf)
         self.src = []  # per stage: (footfalls, their rows' stage walkers, stage walker -> walker)
@@ -424,7 +425,7 @@ def _search(best, table, walkers, m, l0, xi, solver, to_phys):
         w = walkers[try_]
         p0, y0, c0 = best.params[w].copy(), best.ach[w].copy(), best.cost[w].copy()
         p2 = p0 + step[try_]
-        st = _exact(p2, best.res[w, 0], m[w], l0[w], xi[w], solver)
+        st = _exact(p2, best.res["apex_height"][w], m[w], l0[w], xi[w], solver)
         for r, j in enumerate(try_):  # Broyden: J += (dy - J dx) dx^T / dx^T dx
             dy = st[6][r] - y0[r]
             dx = p2[r] - p0[r]
@@ -439,15 +440,16 @@ def _search(best, table, walkers, m, l0, xi, solver, to_phys):
     return inv
 
 
-def calibrate(sample, population, solver: SolverSettings = SolverSettings()) -> dict:
-    """Walker parameters, gaits and footfalls for the targets of a :class:`~hsi_crowd.population.
-    CalibratedSample` (see :class:`~hsi_crowd.population.CalibratedPopulation`).
+def calibrate(sample: Walkers, population, solver: SolverSettings = SolverSettings()) -> Walkers:
+    """Walker parameters, gaits and footfalls for drawn targets (the pacing frequency, step
+    length and DLF1 of :meth:`CalibratedPopulation.sample <hsi_crowd.population.
+    CalibratedPopulation.sample>`; see :class:`~hsi_crowd.population.CalibratedPopulation`).
 
     1. The reach table's inverse (:meth:`ReachTable.invert`) in the calibration
        tolerances (:data:`CALIBRATION_SCALES`) gives each walker's ``theta0``, ``k~``,
        ``e~`` and an apex estimate, where its local model predicts the targets within two
        tolerances.
-    2. The periodic gait there is found exactly (:func:`hsi_crowd._kernel.refine_gait`
+    2. The periodic gait there is found exactly (:func:`hsi_crowd.engine.refine_gaits`
        from the estimate, the full search where it fails) and its footfall computed: the
        *achieved* pacing frequency, speed and DLF1 are the exact gait's. The nearest
        table node (its exact outputs known) is taken where it is nearer; then up to
@@ -463,29 +465,26 @@ def calibrate(sample, population, solver: SolverSettings = SolverSettings()) -> 
 
     Returns
     -------
-    dict
-        Arrays over the sampled walkers: ``theta0`` [rad], ``k_leg`` [N/m], ``energy`` [J],
-        ``c_leg`` [N s/m], ``gaits`` (as :func:`hsi_crowd.gait.find_gaits`), ``accepted``
-        (bool), ``reachable`` (bool), ``distance`` [-], the targets ``target_frequency``
-        [Hz], ``target_speed`` [m/s], ``target_dlf1`` [-], the achieved ``frequency``,
-        ``speed``, ``dlf1``, and ``footfalls`` (:class:`hsi_crowd.paired.Footfalls` of the
-        accepted walkers, in their order).
+    Walkers
+        The sample with ``theta0`` [rad], ``k_leg`` [N/m], ``energy`` [J] and the periodic
+        gaits found (NaN without one), ``accepted``, the footfalls of the accepted walkers
+        (:class:`hsi_crowd.paired.Footfalls`, in their order) and ``calibration``: arrays
+        over the sampled walkers ``target_frequency`` [Hz], ``target_speed`` [m/s],
+        ``target_dlf1`` [-], the achieved ``frequency``, ``speed``, ``dlf1``, the
+        ``distance`` [-] and ``reachable`` (bool).
     """
     from .paired import Footfalls
 
     n = len(sample)
-    m, l0, xi = (np.asarray(a, float) for a in (sample.mass_kg, sample.leg_length_m, sample.damping_ratio))
-    f_t, v_t, d_t = sample.target_frequency_hz, sample.target_speed_m_s, sample.target_dlf1
-    out = {"target_frequency": f_t, "target_speed": v_t, "target_dlf1": d_t}
+    m, l0, xi = sample.mass, sample.leg_length, sample.damping_ratio
+    f_t, v_t, d_t = sample.target_frequency, sample.target_frequency * sample.target_step_length, sample.target_dlf1
+    targets_out = {"target_frequency": f_t, "target_speed": v_t, "target_dlf1": d_t}
     if n == 0:
         e = np.zeros(0)
-        g = {k: e for k in ("apex_height", "apex_speed", "step_time", "step_length", "stability_slope")}
-        g["status"] = np.zeros(0, int)
-        return {**out, "theta0": e, "k_leg": e, "energy": e, "c_leg": e, "gaits": g,
-                "accepted": np.zeros(0, bool), "reachable": np.zeros(0, bool), "distance": e, "frequency": e,
-                "speed": e, "dlf1": e, "footfalls": Footfalls.empty(solver.dt)}
+        cal = {**targets_out, "frequency": e, "speed": e, "dlf1": e, "distance": e, "reachable": np.zeros(0, bool)}
+        return sample.replace(accepted=np.zeros(0, bool), calibration=cal, footfalls=Footfalls.empty(solver.dt))
     table = reach_table(float(population.damping_ratio), solver)
-    to_phys = np.column_stack([np.sqrt(K.G / l0), np.sqrt(K.G * l0), np.ones(n)])  # dimensionless -> physical
+    to_phys = np.column_stack([np.sqrt(G / l0), np.sqrt(G * l0), np.ones(n)])  # dimensionless -> physical
     targets = np.column_stack([f_t, v_t, d_t])
     # 1-2: in the tolerances, for the draws the table says are within reach
     tight = _Best(n, targets, CALIBRATION_SCALES)
@@ -510,16 +509,16 @@ def calibrate(sample, population, solver: SolverSettings = SolverSettings()) -> 
     distance = calibration_distance(tuple(ach.T), (f_t, v_t, d_t))
     reachable = stable & (distance <= 1.0)
     accepted = reachable if population.unreachable == "reject" else stable
-    g = {"apex_height": np.where(stable, res[:, 0], np.nan), "stability_slope": np.where(stable, res[:, 1], np.nan),
-         "step_time": np.where(stable, res[:, 2], np.nan), "step_length": np.where(stable, res[:, 3], np.nan),
-         "apex_speed": np.where(stable, res[:, 4], np.nan), "status": np.where(accepted, 0, 1).astype(int)}
+    gait = {key: np.where(stable, res[key], np.nan) for key in ("apex_height", "stability_slope", "step_time",
+                                                                  "step_length", "apex_speed")}
     # footfalls: each accepted walker's from the stage (of the pass) that found its gait
     src = tight.src + loose.src
     owner = np.where(take_loose, loose.owner + len(tight.src), tight.owner)
     ff = _gather_footfalls(src, owner, np.flatnonzero(accepted), solver.dt)
-    return {**out, "theta0": np.where(stable, params[:, 0], np.nan), "k_leg": k, "energy": E, "c_leg": c,
-            "gaits": g, "accepted": accepted, "reachable": reachable, "distance": distance, "frequency": ach[:, 0],
-            "speed": ach[:, 1], "dlf1": ach[:, 2], "footfalls": ff}
+    cal = {**targets_out, "frequency": ach[:, 0], "speed": ach[:, 1], "dlf1": ach[:, 2], "distance": distance,
+           "reachable": reachable}
+    return sample.replace(theta0=np.where(stable, params[:, 0], np.nan), k_leg=k, energy=E, **gait,
+                          accepted=accepted, calibration=cal, footfalls=ff)
 
 
 def _gather_footfalls(src, owner, walkers, dt):
@@ -552,11 +551,12 @@ def check_population(population, solver: SolverSettings = SolverSettings(), n: i
     if not isinstance(population, CalibratedPopulation):
         return {}
     c = calibrate(population.sample(np.random.default_rng(seed), n), population, solver)
-    served = c["accepted"]
-    frac = float(np.mean(c["reachable"]))
+    served = c.accepted
+    frac = float(np.mean(c.calibration["reachable"]))
     if not served.any():
         why = ("none reached within the tolerances (1 % in pacing frequency, 5 % in speed, 0.02 in DLF1); "
                "unreachable = 'nearest' walks them on the nearest gait") if population.unreachable == "reject" \
             else "no stable gait near any of them"
         raise ValueError(f"crowd: the calibrated population cannot be served: 0 of {n} probe draws walk ({why})")
-    return {"reachable_fraction": frac, "median_distance": float(np.nanmedian(c["distance"])), "n_probe": n}
+    return {"reachable_fraction": frac, "median_distance": float(np.nanmedian(c.calibration["distance"])),
+            "n_probe": n}

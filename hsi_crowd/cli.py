@@ -53,17 +53,17 @@ def walk(theta0_deg, k_leg, mass, energy, leg_length, leg_damping_ratio, modes, 
     """One pedestrian across the paper's footbridge (f1 = 1.652 Hz)."""
     from .bridge import paper_bridge
     from .pedestrian import Walker
-    from .simulation import simulate_walk, walk_summary
+    from .simulation import simulate_walk
     from .solver import SolverSettings
 
     walker = Walker.from_degrees(theta0_deg, mass=mass, energy=energy, leg_stiffness=k_leg,
                                  leg_length=leg_length, leg_damping_ratio=leg_damping_ratio)
     solver = SolverSettings(dt=dt, integrator=integrator, control="none" if no_control else control)
     bridge = None if rigid else paper_bridge(modes)
-    ds = simulate_walk(walker, bridge, solver, rigid_span=42.0)
+    ds, summary = simulate_walk(walker, bridge, solver, rigid_span=42.0)
     header = (f"walker: {mass:g} kg, theta0 {theta0_deg:g} deg, k_leg {walker.k_leg:.0f} N/m, E0 {energy:g} J; "
               f"{'rigid ground' if rigid else f'paper bridge, {modes} modes'}; {integrator}, dt {dt:g} s")
-    _emit(ds, walk_summary(ds), out, as_json, header)
+    _emit(ds, summary, out, as_json, header)
 
 
 def _register_optional():

@@ -1,65 +1,254 @@
-"""Packing walkers and a modal deck into the kernel's arrays, and one call of the kernel.
+"""The boundary to the compiled kernel (:mod:`hsi_crowd._kernel`): packing and decoding.
+
+Everything else in the package speaks in named quantities; this module alone knows
+the kernel's packed rows. It packs :class:`~hsi_crowd.walkers.Walkers` and a modal deck
+into the kernel's arrays, calls it, and turns what comes back into named outcomes:
+
+* :func:`run_walkers` -> :class:`Run`: every walker's outcome (:class:`WalkerOutcomes`:
+  crossed or stumbled and why, step frequency and length, speed, control work and
+  forces), the station statistics, the counters, the event log and the records;
+* :func:`find_gaits`, :func:`refine_gaits`, :func:`apex_map`: the periodic gait on
+  rigid ground as structured arrays with named fields (:data:`GAIT_DTYPE`);
+* :func:`footfalls`: a walker's rigid-ground footfall and its load factors;
+* :func:`footfall_modal_loads`, :func:`harmonic_modal_loads`, :func:`deck_response`: the
+  deck alone under prescribed loads (:mod:`hsi_crowd._deck_kernel`, the paired models).
 
 Shared by the single-walker API (:mod:`hsi_crowd.simulation`) and the crowd API
 (:mod:`hsi_crowd.crowd_sim`): a crowd of one is literally the same call.
 """
 from __future__ import annotations
 
+import enum
+import hashlib
 import math
 import time
+from pathlib import Path
 from dataclasses import dataclass
 
 import numpy as np
 
+from . import _deck_kernel as DKL
 from . import _kernel as K
 from .solver import SolverSettings, check_time_step
+from .walkers import Walkers
 
-__all__ = ["WalkerArrays", "KernelResult", "run_walkers", "deck_arrays"]
+__all__ = ["Run", "WalkerOutcomes", "Events", "Counters", "Records", "run_walkers", "deck_arrays",
+           "GaitPhase", "StumbleReason", "EventKind", "GAIT_DTYPE", "GAIT_STABLE", "GAIT_NONE", "GAIT_UNSTABLE",
+           "find_gaits", "refine_gaits", "apex_map", "footfalls", "empty_gaits", "G", "N_SCAN", "WALKER_RECORD_WIDTH", "KERNEL_FINGERPRINT", "REPAIR_FROM",
+           "footfall_modal_loads", "harmonic_modal_loads", "deck_response", "station_statistics"]
+
+G = K.G  # [m/s^2] the gravitational acceleration compiled into the kernel
+#: fingerprint of the compiled kernel's source: part of the key of every table cached on
+#: disk from kernel results (gait and reach tables), so that a changed kernel never
+#: reads tables an older one built
+KERNEL_FINGERPRINT = hashlib.sha1(Path(K.__file__).read_bytes()).hexdigest()[:16]
+#: values in one recorded walker row (state, forces, phase), for memory estimates
+WALKER_RECORD_WIDTH = K.NRP
+#: z0 samples of the periodic-gait bracket scan (:func:`find_gaits`)
+N_SCAN = 24
 
 
-@dataclass(frozen=True)
-class WalkerArrays:
-    """Per-walker float64 arrays (SI, radians), sorted by arrival time.
+class GaitPhase(enum.IntEnum):
+    """A walker's phase in the recorded time series (``gait_phase``)."""
+    SINGLE_SUPPORT = K.PH_SINGLE
+    DOUBLE_SUPPORT = K.PH_DOUBLE
+    CROSSED = K.PH_DONE
+    STUMBLED = K.PH_STUMBLED
 
-    x0, z0, ud0 give the start on the periodic gait: stance foot and COM at x0,
-    apex height z0, horizontal speed ud0.
+
+class StumbleReason(enum.IntEnum):
+    """Why a walker stumbled (``stumble_reason``; MODEL.md 6 and :mod:`hsi_crowd._kernel`)."""
+    NONE = K.R_NONE
+    COM_TOO_LOW = K.R_LOW
+    STOPPED = K.R_STOPPED
+    TOOK_OFF = K.R_TAKEOFF
+    FLIGHT = K.R_FLIGHT
+    NO_SWING_CLEARANCE = K.R_CLEARANCE
+    TIMEOUT = K.R_TIMEOUT
+
+
+class EventKind(enum.IntEnum):
+    """Kinds of the event log (``event_kind``)."""
+    TOUCH_DOWN = K.EV_TD
+    TOE_OFF = K.EV_TO
+    STUMBLE = K.EV_STUMBLE
+    LEFT_DECK = K.EV_DONE
+    MID_STANCE = K.EV_VLO
+    START = K.EV_START
+
+
+# ---- the periodic gait ------------------------------------------------------------
+#: Fields of a gait result (one per walker), all float64: apex height [m], stability
+#: slope [-], step time [s], step length [m], apex speed [m/s], z' residual at the apex
+#: [m/s], numbers of fixed points and of stable ones, status (GAIT_*), touch-down and
+#: toe-off times after the apex [s]. In the kernel's row order.
+_GAIT = {K.GR_Z0: "apex_height", K.GR_SLOPE: "stability_slope", K.GR_STEP_TIME: "step_time",
+         K.GR_STEP_LENGTH: "step_length", K.GR_APEX_SPEED: "apex_speed", K.GR_ZD_RESIDUAL: "z_velocity_residual",
+         K.GR_N_FIXED: "n_fixed_points", K.GR_N_STABLE: "n_stable", K.GR_STATUS: "status", K.GR_T_TD: "td_time",
+         K.GR_T_TO: "to_time"}
+GAIT_DTYPE = np.dtype([(_GAIT[i], np.float64) for i in range(K.NGR)])
+# (sizes of the result rows, read once: benchmarks route the engine to other kernel builds)
+_NAM, _NFF = K.NAM, K.NFF
+GAIT_STABLE, GAIT_NONE, GAIT_UNSTABLE = K.GAIT_OK, K.GAIT_NONE, K.GAIT_UNSTABLE
+_APEX = {K.AM_Z: "apex_height", K.AM_ZD: "z_velocity", K.AM_UD: "speed", K.AM_STEP_TIME: "step_time",
+         K.AM_STEP_LENGTH: "step_length", K.AM_T_TD: "td_time", K.AM_T_TO: "to_time", K.AM_STATUS: "status",
+         K.AM_UD0: "start_speed"}
+
+
+def empty_gaits(n: int) -> np.ndarray:
+    """``n`` gait results without a gait (NaN, status GAIT_NONE)."""
+    g = np.full((n, len(GAIT_DTYPE)), np.nan).view(GAIT_DTYPE).reshape(n)
+    g["status"] = GAIT_NONE
+    return g
+
+
+def _solver_args(solver: SolverSettings):
+    return solver.dt, solver.integrator_code, solver.control_code
+
+
+def _columns(*arrays):
+    return [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in arrays]
+
+
+def find_gaits(mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings) -> np.ndarray:
+    """The periodic gaits of walkers given by arrays (SI, radians): the bracket scan of
+    the apex return map and its refinement (:func:`hsi_crowd._kernel.find_gait`).
+    Returns a structured array of :data:`GAIT_DTYPE`, one per walker."""
+    cols = _columns(mass, k_leg, leg_length, c_leg, theta0, energy)
+    res = np.zeros((cols[0].size, len(GAIT_DTYPE)))
+    K.find_gaits(*cols, *_solver_args(solver), N_SCAN, res)
+    return res.view(GAIT_DTYPE).reshape(-1)
+
+
+def refine_gaits(z_guess, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings) -> np.ndarray:
+    """Periodic gaits from apex-height estimates ``z_guess`` [m] (status GAIT_NONE where
+    the refinement from the estimate fails; :func:`find_gaits` then searches)."""
+    cols = _columns(z_guess, mass, k_leg, leg_length, c_leg, theta0, energy)
+    res = np.zeros((cols[0].size, len(GAIT_DTYPE)))
+    K.refine_gaits(*cols, *_solver_args(solver), res)
+    return res.view(GAIT_DTYPE).reshape(-1)
+
+
+def apex_map(z0, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings) -> dict:
+    """One step of the apex return map from apex height z0 [m] (scalars, SI): the apex
+    height, z' and speed one step later, the step's time and length, touch-down and
+    toe-off times, the status (0 ok, 10 + stumble reason, 20 without the energy to
+    start) and the start speed."""
+    out = np.zeros(_NAM)
+    K.apex_map(float(z0), float(mass), float(k_leg), float(leg_length), float(c_leg), float(theta0),
+               float(energy), *_solver_args(solver), out)
+    return {_APEX[i]: float(out[i]) for i in range(_NAM)}
+
+
+def footfalls(apex_height, mass, k_leg, leg_length, c_leg, theta0, energy, step_time, solver: SolverSettings,
+              n_td: int, n_tau: int):
+    """Rigid-ground footfalls of walkers on their periodic gaits (:func:`hsi_crowd._kernel.footfall`).
+
+    Returns ``(force, summary)``: force (n, n_tau) [N] of one foot at ``j dt`` after its
+    touch-down; summary a dict of arrays: ``t_td`` [s] and ``x_td`` [m] of touch-down
+    ``n_td`` after the start, ``contact_time`` [s], ``step_time`` [s], ``step_length`` [m],
+    ``status`` (0 ok), ``dlf`` (n, 4) DLF0..DLF3 [-], ``phase`` (n, 3) [rad].
+    """
+    cols = _columns(apex_height, mass, k_leg, leg_length, c_leg, theta0, energy, step_time)
+    n = cols[0].size
+    F = np.zeros((n, int(n_tau)))
+    out = np.zeros((n, _NFF))
+    K.footfalls(*cols[:7], *_solver_args(solver), int(n_td), cols[7], F, out)
+    return F, {"t_td": out[:, K.FF_TD].copy(), "x_td": out[:, K.FF_XTD].copy(),
+               "contact_time": out[:, K.FF_TC].copy(), "step_time": out[:, K.FF_T].copy(),
+               "step_length": out[:, K.FF_STEP].copy(), "status": out[:, K.FF_STATUS].astype(np.int64),
+               "dlf": out[:, K.FF_DLF0:K.FF_DLF3 + 1].copy(), "phase": out[:, K.FF_PH1:K.FF_PH3 + 1].copy()}
+
+
+# ---- walkers on a deck --------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class WalkerOutcomes:
+    """What became of each walker of a run (arrays over the walkers, in their order).
+
+    Step frequency, step length and speed are over the walker's touch-downs on the deck
+    (NaN with fewer than two); the control work counts the whole walk, ``..._on_deck``
+    while on the deck; forces are maxima (and the mean) while on the deck.
     """
 
-    mass: np.ndarray
-    k_leg: np.ndarray
-    leg_length: np.ndarray
-    c_leg: np.ndarray
-    theta0: np.ndarray
-    energy: np.ndarray
-    arrival: np.ndarray
-    x0: np.ndarray
-    z0: np.ndarray
-    ud0: np.ndarray
+    crossed: np.ndarray  # bool: walked off the far end
+    stumbled: np.ndarray  # bool: stumbled, or still walking when the run ended (reason TIMEOUT)
+    stumble_reason: np.ndarray  # int8, StumbleReason (NONE where crossed)
+    end_time: np.ndarray  # [s] when the walker left or stumbled
+    end_x: np.ndarray  # [m] COM position then
+    start_time: np.ndarray  # [s] the grid instant the walker started
+    n_touchdowns: np.ndarray  # touch-downs of the whole walk
+    n_touchdowns_on_deck: np.ndarray  # touch-downs on the deck
+    first_touchdown: np.ndarray  # (n, 2) time [s] and position [m] of the first on the deck
+    last_touchdown: np.ndarray  # (n, 2) of the last on the deck
+    step_frequency: np.ndarray  # [Hz]
+    step_length: np.ndarray  # [m]
+    speed: np.ndarray  # [m/s]
+    time_on_deck: np.ndarray  # [s]
+    control_work: np.ndarray  # [J] of the control force, whole walk
+    control_work_on_deck: np.ndarray  # [J]
+    max_control_force: np.ndarray  # [N] |F_c| on the deck
+    mean_control_force: np.ndarray  # [N] time mean of F_c on the deck (NaN if never on it)
+    max_grf: np.ndarray  # [N] total vertical ground reaction on the deck
+    final_state: np.ndarray  # (n, 4) u [m], z [m], u' [m/s], z' [m/s] at the end
 
-    @property
-    def n(self) -> int:
-        return int(self.mass.size)
+
+@dataclass(frozen=True, eq=False)
+class Events:
+    """The event log: one entry per event, in time order per walker."""
+
+    time: np.ndarray  # [s]
+    walker: np.ndarray  # int64, the walker's index in the run
+    kind: np.ndarray  # int8, EventKind
+    x: np.ndarray  # [m] the foot (touch-down, toe-off) or the COM (start, stumble, left the deck)
+    leg: np.ndarray  # int8, the foot slot (0, 1) of a touch-down or toe-off; the stumble reason of a stumble
+
+    def __len__(self) -> int:
+        return int(self.time.size)
 
 
 @dataclass(frozen=True)
-class KernelResult:
-    t_end: float
-    PD: np.ndarray
-    PI: np.ndarray
-    ST: np.ndarray
-    counters: np.ndarray
-    events: np.ndarray
-    rec_t: np.ndarray
-    rec_st: np.ndarray
-    rec_yv: np.ndarray
-    rec_n: np.ndarray
-    rec_p: np.ndarray
-    Y: np.ndarray
-    V: np.ndarray
-    n_modes: int
+class Counters:
+    """Work of a run."""
+
+    steps: int  # grid steps
+    pedestrian_steps: int  # grid steps x walkers on the deck
+    events_located: int  # gait events located inside a step
+    newton_failures: int  # Newmark iterations that did not converge
+    root_failures: int  # event instants left above the residual tolerance
+    events_lost: int  # events beyond the log's capacity (not logged)
+    max_event_residual: float = math.nan  # [m] largest |g| at a located event (diagnostics only)
+    polish_substeps: int = -1  # Newton polish substeps (diagnostics only)
+
+
+@dataclass(frozen=True, eq=False)
+class Records:
+    """Time series kept every ``record_every`` grid steps (empty without)."""
+
+    time: np.ndarray  # [s]
+    displacement: np.ndarray  # (nt, n_stations) [m]
+    acceleration: np.ndarray  # (nt, n_stations) [m/s^2]
+    n_on_deck: np.ndarray  # (nt,) walkers on the deck
+    modal_displacement: np.ndarray  # (nt, n_modes) [m]
+    modal_velocity: np.ndarray  # (nt, n_modes) [m/s]
+    modal_acceleration: np.ndarray  # (nt, n_modes) [m/s^2]
+    walker: dict | None  # the recorded walker's series (see _walker_record), None without
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """One run of the kernel, decoded."""
+
+    t_end: float  # [s] time reached
     n_steps: int
-    X: np.ndarray  # [4, N] final u, z, u', z' of every walker
-    run_seconds: float  # wall time spent in the compiled kernel
+    n_modes: int
+    outcomes: WalkerOutcomes
+    stations: dict  # statistic name -> (n_stations,) array (see station_statistics)
+    counters: Counters
+    events: Events
+    records: Records
+    modal_displacement: np.ndarray  # (n_modes,) [m] at the end
+    modal_velocity: np.ndarray  # (n_modes,) [m/s] at the end
+    run_seconds: float  # wall time in the compiled kernel
 
 
 def deck_arrays(bridge, span):
@@ -77,19 +266,49 @@ def deck_arrays(bridge, span):
 # system (see hsi_crowd._kernel, "Numerical scheme"); below it the whole crowd is
 # integrated to each event. The cost of an event is then O(1) instead of O(walkers).
 REPAIR_FROM = 32
+_KERNEL_INPUTS = ("mass", "k_leg", "leg_length", "damping_ratio", "theta0", "energy", "arrival", "apex_height",
+                  "apex_speed")
 
 
-def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettings,
+def _pack(walkers: Walkers, x0, Kx=K):
+    for name in _KERNEL_INPUTS:
+        bad = ~np.isfinite(getattr(walkers, name))
+        if bad.any():
+            raise ValueError(f"{name} of walker {int(np.flatnonzero(bad)[0])} = {getattr(walkers, name)[bad][0]!r}: "
+                             "the kernel walks walkers with finite parameters and a periodic gait "
+                             "(Walkers.accepted_walkers())")
+    n = walkers.n
+    PD = np.zeros((Kx.NPD, n))
+    PD[Kx.P_MASS] = walkers.mass
+    PD[Kx.P_K] = walkers.k_leg
+    PD[Kx.P_L0] = walkers.leg_length
+    PD[Kx.P_C] = walkers.c_leg
+    PD[Kx.P_COS] = np.cos(walkers.theta0)
+    PD[Kx.P_SIN] = np.sin(walkers.theta0)
+    PD[Kx.P_E0] = walkers.energy
+    PD[Kx.P_T_ARRIVE] = walkers.arrival
+    PD[Kx.P_X0] = x0
+    PD[Kx.P_Z0] = walkers.apex_height
+    PD[Kx.P_UD0] = walkers.apex_speed
+    PD[Kx.A_T_END] = np.nan
+    PD[Kx.A_X_END] = np.nan
+    return PD, np.zeros((Kx.NPI, n), np.int64)
+
+
+def run_walkers(walkers: Walkers, bridge, span: float, solver: SolverSettings,
                 stations=(), record_every: int = 0, record_walker: int = -1,
                 event_capacity: int = 0, rms_window: float = 1.0, check_dt: bool = True,
                 n_steps: int | None = None, kernel=None, extra_counters: int = 0,
-                repair_from: int = REPAIR_FROM) -> KernelResult:
+                repair_from: int = REPAIR_FROM) -> Run:
     """Run the kernel for walkers on a bridge (or rigid ground of length ``span`` if None).
 
-    record_every: keep time series every that many steps (0: none). ``n_steps`` caps
-    the grid steps (default: long enough for every walker to cross). ``kernel`` is
-    the module holding ``run`` (default :mod:`hsi_crowd._kernel`; benchmarks pass a
-    candidate); ``extra_counters`` lengthens the counter array for its diagnostics.
+    ``walkers`` need finite parameters and gaits (:meth:`Walkers.accepted_walkers`), sorted
+    by arrival; each starts at :meth:`Walkers.start_x` (``solver.approach_steps`` of its
+    steps before the deck unless ``x0`` says otherwise). record_every: keep time series
+    every that many steps (0: none); record_walker: the walker whose own series to keep
+    (-1: none). ``n_steps`` caps the grid steps (default: long enough for every walker to
+    cross). ``kernel`` is the module holding ``run`` (default :mod:`hsi_crowd._kernel`;
+    benchmarks pass a candidate); ``extra_counters`` > 0 asks it for diagnostics.
     ``repair_from``: walkers on the deck from which RK4 repairs events walker by walker
     (1: always; a huge number: never).
     """
@@ -101,21 +320,8 @@ def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettin
         leg_om = np.sqrt(2.0 * walkers.k_leg / walkers.mass) if n else np.zeros(0)
         labels = [f"mode {i + 1}" for i in range(nm)] + ["the walker's two-leg spring frequency"] * n
         check_time_step(solver, np.concatenate([om, leg_om]), labels)
-    PD = np.zeros((K.NPD, n))
-    PI = np.zeros((K.NPI, n), np.int64)
-    PD[K.P_MASS] = walkers.mass
-    PD[K.P_K] = walkers.k_leg
-    PD[K.P_L0] = walkers.leg_length
-    PD[K.P_C] = walkers.c_leg
-    PD[K.P_COS] = np.cos(walkers.theta0)
-    PD[K.P_SIN] = np.sin(walkers.theta0)
-    PD[K.P_E0] = walkers.energy
-    PD[K.P_T_ARRIVE] = walkers.arrival
-    PD[K.P_X0] = walkers.x0
-    PD[K.P_Z0] = walkers.z0
-    PD[K.P_UD0] = walkers.ud0
-    PD[K.A_T_END] = np.nan
-    PD[K.A_X_END] = np.nan
+    x0 = walkers.start_x(solver.approach_steps)
+    PD, PI = _pack(walkers, x0, K_)
     PHI = np.zeros((2, nm, max(n, 1)))
     X = np.zeros((4, max(n, 1)))
     Y = np.zeros(nm)
@@ -126,13 +332,13 @@ def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettin
         phi_st = np.ascontiguousarray(bridge.mode_shapes(stations).T) if nst else np.zeros((0, nm))
     else:
         phi_st = np.zeros((nst, 0))
-    ST = np.zeros((K.NST, nst))
+    ST = np.zeros((K_.NST, nst))
     nwin = int(round(rms_window / solver.dt)) if nst else 0
     ring = np.zeros((nwin, nst))
     # duration: last arrival plus a generous crossing time at half the slowest speed
     if n:
-        path = span + np.max(-walkers.x0) + 5.0
-        t_need = float(np.max(walkers.arrival)) + 2.0 * path / max(float(np.min(walkers.ud0)), 0.2) + 5.0
+        path = span + np.max(-x0) + 5.0
+        t_need = float(np.max(walkers.arrival)) + 2.0 * path / max(float(np.min(walkers.apex_speed)), 0.2) + 5.0
     else:
         t_need = 1.0
     t_need = min(t_need, float(np.max(walkers.arrival, initial=0.0)) + solver.t_max)
@@ -147,20 +353,116 @@ def run_walkers(walkers: WalkerArrays, bridge, span: float, solver: SolverSettin
     rec_st = np.zeros((n_rec, 2 * nst))
     rec_yv = np.zeros((n_rec, 3 * nm))
     rec_n = np.zeros(n_rec)
-    rec_p = np.zeros((n_rec if record_walker >= 0 else 0, K.NRP))
-    EV = np.zeros((event_capacity, K.NEV))
-    C = np.zeros(K.NC + int(extra_counters), np.int64)
+    rec_p = np.zeros((n_rec if record_walker >= 0 else 0, K_.NRP))
+    EV = np.zeros((event_capacity, K_.NEV))
+    C = np.zeros(K_.NC + (2 if extra_counters else 0), np.int64)  # two more: the kernel's diagnostics
+    opts = (float(solver.dt), int(n_steps), int(solver.integrator_code), int(solver.control_code),
+            int(record_every), int(record_walker), False, int(repair_from))
     t0 = time.perf_counter()
-    t_end = K_.run(solver.dt, n_steps, solver.integrator_code, solver.control_code, om, xi, mm, kind,
-                  tab, span, PD, PI, PHI, X, Y, V, phi_st, ST, ring, int(record_every), rec_t, rec_st,
-                  rec_yv, rec_n, int(record_walker), rec_p, EV, C, False, int(repair_from))
+    t_end = K_.run(opts, (om, xi, mm, tab), int(kind), float(span), (PD, PI, PHI, X), Y, V,
+                   (phi_st, ST, ring), (rec_t, rec_st, rec_yv, rec_n, rec_p), EV, C)
     run_seconds = time.perf_counter() - t0
-    nr = int(C[K.C_NREC])
-    ne = int(C[K.C_NEV])
+    nr = int(C[K_.C_NREC])
+    ne = int(C[K_.C_NEV])
     # runs shorter than the RMS window: the RMS over what there is
-    if nst and C[K.C_NRING] < nwin and C[K.C_NRING] > 0:
-        ST[K.ST_MAXRMS] = np.sqrt(ST[K.ST_RINGSUM] / C[K.C_NRING])
-    return KernelResult(t_end=float(t_end), PD=PD, PI=PI, ST=ST, counters=C, events=EV[:ne],
-                        rec_t=rec_t[:nr], rec_st=rec_st[:nr], rec_yv=rec_yv[:nr], rec_n=rec_n[:nr],
-                        rec_p=rec_p[:nr], Y=Y, V=V, n_modes=nm, n_steps=int(C[K.C_STEPS]), X=X[:, :n],
-                        run_seconds=run_seconds)
+    if nst and C[K_.C_NRING] < nwin and C[K_.C_NRING] > 0:
+        ST[K_.ST_MAXRMS] = np.sqrt(ST[K_.ST_RINGSUM] / C[K_.C_NRING])
+    records = Records(time=rec_t[:nr], displacement=rec_st[:nr, 0:2 * nst:2], acceleration=rec_st[:nr, 1:2 * nst:2],
+                      n_on_deck=rec_n[:nr], modal_displacement=rec_yv[:nr, :nm],
+                      modal_velocity=rec_yv[:nr, nm:2 * nm], modal_acceleration=rec_yv[:nr, 2 * nm:],
+                      walker=_walker_record(rec_p[:nr], K_) if record_walker >= 0 else None)
+    ev = EV[:ne]
+    events = Events(time=ev[:, K_.E_T].copy(), walker=ev[:, K_.E_PED].astype(np.int64),
+                    kind=ev[:, K_.E_KIND].astype(np.int8), x=ev[:, K_.E_X].copy(),
+                    leg=ev[:, K_.E_SLOT].astype(np.int8))
+    diag = C.size > K_.NC
+    counters = Counters(steps=int(C[K_.C_STEPS]), pedestrian_steps=int(C[K_.C_PEDSTEPS]),
+                        events_located=int(C[K_.C_EVENTS_LOCATED]), newton_failures=int(C[K_.C_NEWTON_FAIL]),
+                        root_failures=int(C[K_.C_ROOT_FAIL]), events_lost=int(C[K_.C_EV_LOST]),
+                        max_event_residual=float(C[K_.NC]) * 1e-18 if diag else math.nan,
+                        polish_substeps=int(C[K_.NC + 1]) if diag else -1)
+    return Run(t_end=float(t_end), n_steps=int(C[K_.C_STEPS]), n_modes=nm, outcomes=_outcomes(PD, PI, X[:, :n], K_),
+               stations=station_statistics(ST, K_), counters=counters, events=events, records=records,
+               modal_displacement=Y, modal_velocity=V, run_seconds=run_seconds)
+
+
+def _outcomes(PD, PI, X, Kx=K) -> WalkerOutcomes:
+    """The walkers' outcomes from the kernel's per-walker rows (the step-frequency formula's one place)."""
+    ntd = PD[Kx.A_NTD_DECK]
+    tdeck = PD[Kx.A_TDECK]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.where(ntd >= 2, (ntd - 1) / (PD[Kx.A_T_LAST] - PD[Kx.A_T_FIRST]), np.nan)
+        ls = np.where(ntd >= 2, (PD[Kx.A_X_LAST] - PD[Kx.A_X_FIRST]) / (ntd - 1), np.nan)
+        fmean = np.where(tdeck > 0, PD[Kx.A_FSUM] / tdeck, np.nan)
+    crossed = PI[Kx.I_PHASE] == Kx.PH_DONE
+    return WalkerOutcomes(
+        crossed=crossed, stumbled=PI[Kx.I_PHASE] == Kx.PH_STUMBLED, stumble_reason=PI[Kx.I_REASON].astype(np.int8),
+        end_time=PD[Kx.A_T_END].copy(), end_x=PD[Kx.A_X_END].copy(), start_time=PD[Kx.A_T_START].copy(),
+        n_touchdowns=PD[Kx.A_NTD].astype(np.int64), n_touchdowns_on_deck=ntd.astype(np.int64),
+        first_touchdown=np.column_stack([PD[Kx.A_T_FIRST], PD[Kx.A_X_FIRST]]),
+        last_touchdown=np.column_stack([PD[Kx.A_T_LAST], PD[Kx.A_X_LAST]]),
+        step_frequency=f, step_length=ls, speed=f * ls, time_on_deck=tdeck.copy(),
+        control_work=PD[Kx.A_W_CTRL].copy(), control_work_on_deck=PD[Kx.A_W_CTRL_DECK].copy(),
+        max_control_force=PD[Kx.A_FMAX].copy(), mean_control_force=fmean, max_grf=PD[Kx.A_GRF_MAX].copy(),
+        final_state=X.T.copy())
+
+
+def station_statistics(ST, Kx=K) -> dict:
+    """Peak, maximum 1 s running RMS and RMS of acceleration, peak and RMS displacement per station."""
+    nsamp = np.maximum(ST[Kx.ST_N], 1.0)
+    return {"peak_acceleration": ST[Kx.ST_MAXA].copy(), "max_1s_rms_acceleration": ST[Kx.ST_MAXRMS].copy(),
+            "rms_acceleration": np.sqrt(ST[Kx.ST_SUMA2] / nsamp), "peak_displacement": ST[Kx.ST_MAXW].copy(),
+            "rms_displacement": np.sqrt(ST[Kx.ST_SUMW2] / nsamp)}
+
+
+def _walker_record(rp, Kx=K) -> dict:
+    """The recorded walker's series: COM position, velocity, acceleration [m, m/s, m/s^2],
+    ground reactions of the two foot slots [N], control force [N], energy [J], foot
+    positions [m], gait phase (GaitPhase) and stance leg (-1 before the first step)."""
+    return {"com_x": rp[:, Kx.RP_U].copy(), "com_z": rp[:, Kx.RP_Z].copy(), "com_vx": rp[:, Kx.RP_UD].copy(),
+            "com_vz": rp[:, Kx.RP_ZD].copy(), "com_ax": rp[:, Kx.RP_UDD].copy(), "com_az": rp[:, Kx.RP_ZDD].copy(),
+            "control_force": rp[:, Kx.RP_FC].copy(), "energy": rp[:, Kx.RP_E].copy(),
+            "grf": rp[:, [Kx.RP_GRF0, Kx.RP_GRF1]], "foot_x": rp[:, [Kx.RP_X0, Kx.RP_X1]],
+            "gait_phase": rp[:, Kx.RP_PHASE].astype(np.int8),
+            "stance_leg": np.nan_to_num(rp[:, Kx.RP_LEAD], nan=-1).astype(np.int8)}
+
+
+# ---- the deck alone under prescribed loads (the paired force models) ------------------
+def footfall_modal_loads(q, dt, t_td, profile_row, phi, profiles):
+    """Add footfalls to the modal loads ``q`` (n_modes, n_samples) [N] in place: footfall f
+    touches down at ``t_td[f]`` [s] (sorted), its foot's mode shapes ``phi[f]``, with the
+    force profile ``profiles[profile_row[f]]`` [N] sampled at ``j dt`` after touch-down."""
+    DKL.footfall_loads(q, float(dt), np.ascontiguousarray(t_td, float), np.ascontiguousarray(profile_row, np.int64),
+                       np.ascontiguousarray(phi, float), np.ascontiguousarray(profiles, float))
+
+
+def harmonic_modal_loads(q, dt, *, weight, frequency, phase, t0, t_on, t_off, x0, speed, alphas, phases, deck,
+                         span):
+    """Add harmonic walking forces ``-W (1 + sum_h alpha_h sin(h theta - phi_h))``,
+    ``theta = 2 pi f (t - t0) + psi``, to the modal loads ``q`` in place: per walker its
+    weight W [N], step frequency f [Hz], phase psi [rad], t0 [s], on the deck from t_on to
+    t_off [s] moving from x0 [m] at ``speed`` [m/s]; ``alphas`` (n, n_h) [-] and ``phases``
+    (n_h,) [rad] the harmonics; ``deck`` = (shape kind, table) of bridge.kernel_arrays()."""
+    cols = {DKL.H_W: weight, DKL.H_F: frequency, DKL.H_PSI: phase, DKL.H_T0: t0, DKL.H_TON: t_on,
+            DKL.H_TOFF: t_off, DKL.H_X0: x0, DKL.H_V: speed}
+    n = np.asarray(weight).size
+    P = np.zeros((n, DKL.NH))
+    for c, v in cols.items():
+        P[:, c] = v
+    kind, tab = deck
+    DKL.harmonic_loads(q, float(dt), P, np.ascontiguousarray(alphas, float), np.ascontiguousarray(phases, float),
+                       int(kind), np.ascontiguousarray(tab, float), float(span))
+
+
+def deck_response(q, dt, om, xi, Mm, phi_st, nwin, time_series=False):
+    """The modes under the modal loads ``q`` (n_modes, n_samples) [N] from rest, exact for
+    loads linear between samples; returns (station statistics as :func:`station_statistics`,
+    with the running RMS over ``nwin`` samples; the stations' (n_samples, 2 n_stations)
+    displacements and accelerations interleaved if ``time_series``, else None)."""
+    nst = phi_st.shape[0]
+    ST = np.zeros((DKL.NST, nst))
+    rec = np.zeros((q.shape[1] if time_series else 0, 2 * nst))
+    nring = DKL.modal_statistics(q, float(dt), om, xi, Mm, phi_st, int(nwin), ST, rec)
+    if 0 < nring < nwin:  # runs shorter than the RMS window: the RMS over what there is
+        ST[DKL.ST_MAXRMS] = np.sqrt(ST[DKL.ST_RINGSUM] / nring)
+    return station_statistics(ST, DKL), (rec if time_series else None)

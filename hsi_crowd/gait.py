@@ -17,14 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _kernel as K
-from .pedestrian import Walker
+from . import engine
+from .engine import GAIT_NONE, GAIT_STABLE, GAIT_UNSTABLE, N_SCAN  # noqa: F401 (N_SCAN: the scan's size)
+from .pedestrian import Walker, leg_damping_coefficient
 from .solver import SolverSettings
 
-__all__ = ["Gait", "NoGaitError", "find_gait", "find_gaits", "apex_map"]
+__all__ = ["Gait", "NoGaitError", "find_gait", "find_gaits", "apex_map", "GaitTable"]
 
 log = logging.getLogger(__name__)
-N_SCAN = 24  # z0 samples of the bracket scan
 
 
 class NoGaitError(ValueError):
@@ -78,37 +78,33 @@ class Gait:
         return self.to_time - self.td_time
 
 
-def _args(walker: Walker, solver: SolverSettings):
-    return (walker.mass, walker.k_leg, walker.leg_length, walker.c_leg, walker.theta0,
-            walker.energy, solver.dt, solver.integrator_code, solver.control_code)
+def _params(walker: Walker):
+    return (walker.mass, walker.k_leg, walker.leg_length, walker.c_leg, walker.theta0, walker.energy)
 
 
 def apex_map(walker: Walker, z0: float, solver: SolverSettings = SolverSettings()) -> dict:
-    """One evaluation of the apex return map (diagnostics and tests)."""
-    out = np.zeros(9)
-    K.apex_map(float(z0), *_args(walker, solver), out)
-    keys = ["apex_height", "z_velocity", "speed", "step_time", "step_length", "td_time",
-            "to_time", "status", "start_speed"]
-    return dict(zip(keys, out.tolist()))
+    """One evaluation of the apex return map (diagnostics and tests; see :func:`hsi_crowd.engine.apex_map`)."""
+    return engine.apex_map(z0, *_params(walker), solver)
 
 
 def _gait_from_row(r) -> Gait:
-    return Gait(apex_height=r[0], apex_speed=r[4], stability_slope=r[1], step_time=r[2],
-                step_length=r[3], td_time=r[9], to_time=r[10], z_velocity_residual=r[5],
-                n_fixed_points=int(r[6]), n_stable=int(r[7]))
+    return Gait(apex_height=float(r["apex_height"]), apex_speed=float(r["apex_speed"]),
+                stability_slope=float(r["stability_slope"]), step_time=float(r["step_time"]),
+                step_length=float(r["step_length"]), td_time=float(r["td_time"]), to_time=float(r["to_time"]),
+                z_velocity_residual=float(r["z_velocity_residual"]), n_fixed_points=int(r["n_fixed_points"]),
+                n_stable=int(r["n_stable"]))
 
 
 def find_gait(walker: Walker, solver: SolverSettings = SolverSettings(), require_stable=False) -> Gait:
     """The periodic gait of ``walker`` (raises :class:`NoGaitError` if there is none)."""
-    res = np.zeros(11)
-    K.find_gait(*_args(walker, solver), N_SCAN, res)
-    status = int(res[8])
+    res = engine.find_gaits(*_params(walker), solver)[0]
+    status = int(res["status"])
     desc = (f"mass {walker.mass} kg, theta0 {walker.theta0_deg:.3f} deg, k_leg {walker.k_leg:.1f} N/m, "
             f"E0 {walker.energy} J, l0 {walker.leg_length} m, leg damping ratio {walker.leg_damping_ratio}")
-    if status == 1:
+    if status == GAIT_NONE:
         raise NoGaitError(f"no periodic gait: the apex return map has no fixed point for {desc}")
     gait = _gait_from_row(res)
-    if status == 2:
+    if status == GAIT_UNSTABLE:
         if require_stable:
             raise NoGaitError(f"no stable periodic gait (slope {gait.stability_slope:.3f}) for {desc}")
         log.warning("only an unstable periodic gait exists (slope %.3f) for %s", gait.stability_slope, desc)
@@ -116,17 +112,10 @@ def find_gait(walker: Walker, solver: SolverSettings = SolverSettings(), require
 
 
 def find_gaits(mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings = SolverSettings()):
-    """Gaits of many walkers at once (compiled loop).
-
-    Returns a dict of arrays: apex_height, apex_speed, stability_slope, step_time,
-    step_length, status (0 stable, 1 none, 2 only unstable).
-    """
-    arrs = [np.ascontiguousarray(a, dtype=float) for a in (mass, k_leg, leg_length, c_leg, theta0, energy)]
-    n = arrs[0].size
-    res = np.zeros((n, 11))
-    K.find_gaits(*arrs, solver.dt, solver.integrator_code, solver.control_code, N_SCAN, res)
-    return {"apex_height": res[:, 0], "stability_slope": res[:, 1], "step_time": res[:, 2],
-            "step_length": res[:, 3], "apex_speed": res[:, 4], "status": res[:, 8].astype(int)}
+    """Gaits of many walkers at once (compiled loop): a structured array (fields of
+    :data:`hsi_crowd.engine.GAIT_DTYPE`: apex_height, apex_speed, stability_slope,
+    step_time, step_length, status 0 stable / 1 none / 2 only unstable, ...)."""
+    return engine.find_gaits(mass, k_leg, leg_length, c_leg, theta0, energy, solver)
 
 
 # ----------------------------------------------------------------------------------
@@ -164,8 +153,7 @@ class GaitTable:
         m = np.full(n, 80.0)
         l0 = np.full(n, float(leg_length))
         k = k_factor * 1600.0 / (l0 * (1.0 - np.sin(th)))
-        c = 2.0 * damping_ratio * np.sqrt(k * m)
-        g = find_gaits(m, k, l0, c, th, energy_per_mass * m, solver)
+        g = find_gaits(m, k, l0, leg_damping_coefficient(damping_ratio, k, m), th, energy_per_mass * m, solver)
         return cls(th, g["apex_height"], g["stability_slope"], g["step_time"], g["status"],
                    float(energy_per_mass), float(leg_length), float(damping_ratio), float(k_factor), solver)
 
@@ -220,7 +208,7 @@ class GaitTable:
         lo, hi = self.stable_range
         out = {k: np.full(n, np.nan) for k in ("apex_height", "apex_speed", "step_time", "step_length",
                                                "stability_slope")}
-        out["status"] = np.full(n, 2, int)
+        out["status"] = np.full(n, GAIT_UNSTABLE, int)
         if not np.isfinite(lo) or n == 0:
             out["n_exact"] = 0
             return out
@@ -230,34 +218,28 @@ class GaitTable:
         inside = np.isfinite(theta0) & (theta0 >= lo) & (theta0 <= hi)
         n_exact = 0
         m = 80.0
-        res = np.zeros(11)
         for q in np.flatnonzero(inside):
             th = float(theta0[q])
             k = self.k_factor * 1600.0 / (self.leg_length * (1.0 - np.sin(th)))
-            c = 2.0 * self.damping_ratio * np.sqrt(k * m)
-            args = (m, k, self.leg_length, c, th, self.energy_per_mass * m, self.solver.dt,
-                    self.solver.integrator_code, self.solver.control_code)
+            params = (m, k, self.leg_length, float(leg_damping_coefficient(self.damping_ratio, k, m)), th,
+                      self.energy_per_mass * m)
             z0 = float(z_spl(th))
-            mo = np.zeros(9)
-            K.apex_map(z0, *args, mo)
-            if mo[7] == 0.0 and abs(mo[0] - z0) < check_tol * self.leg_length:
+            mo = engine.apex_map(z0, *params, self.solver)
+            if mo["status"] == 0.0 and abs(mo["apex_height"] - z0) < check_tol * self.leg_length:
                 out["apex_height"][q] = z0
-                out["apex_speed"][q] = mo[8]
-                out["step_time"][q] = mo[3]
-                out["step_length"][q] = mo[4]
+                out["apex_speed"][q] = mo["start_speed"]
+                out["step_time"][q] = mo["step_time"]
+                out["step_length"][q] = mo["step_length"]
                 out["stability_slope"][q] = float(s_spl(th))
-                out["status"][q] = 0
+                out["status"][q] = GAIT_STABLE
                 continue
             n_exact += 1
-            K.find_gait(*args, N_SCAN, res)
-            if res[8] == 0.0:
-                out["apex_height"][q] = res[0]
-                out["apex_speed"][q] = res[4]
-                out["step_time"][q] = res[2]
-                out["step_length"][q] = res[3]
-                out["stability_slope"][q] = res[1]
-                out["status"][q] = 0
+            res = engine.find_gaits(*params, self.solver)[0]
+            if res["status"] == GAIT_STABLE:
+                for key in ("apex_height", "apex_speed", "step_time", "step_length", "stability_slope"):
+                    out[key][q] = res[key]
+                out["status"][q] = GAIT_STABLE
             else:
-                out["status"][q] = int(res[8])
+                out["status"][q] = int(res["status"])
         out["n_exact"] = n_exact
         return out

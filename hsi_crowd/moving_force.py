@@ -157,7 +157,7 @@ def footfall_moving_load(rigid_walk, bridge):
     """The rigid-ground walk's own foot forces moved over ``bridge`` (no interaction).
 
     Each foot pushes the deck with ``-grf(time, leg)`` at ``foot_x(time, leg)``, on the time
-    grid of ``rigid_walk`` (a dataset of ``simulate_walk(walker, None, rigid_span=span)``).
+    grid of ``rigid_walk`` (the dataset of ``simulate_walk(walker, None, rigid_span=span)``).
     """
     if rigid_walk.attrs.get("bridge_type") != "rigid":
         raise ValueError("rigid_walk must be a walk on rigid ground (simulate_walk(walker, None))")

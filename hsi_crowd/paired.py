@@ -5,7 +5,7 @@ force models without interaction, on the same walkers (bodies, arrival times, ga
 
 * ``moving_force`` -- the *footfall moving load*: each walker's own periodic rigid-ground
   ground reaction force, footfall by footfall, at its own foot positions along its own
-  path from its own start (the footfall of :func:`hsi_crowd._kernel.footfall`: the mean
+  path from its own start (the footfall of :func:`hsi_crowd.engine.footfalls`: the mean
   of two successive footfalls a few steps after the start, on rigid ground);
 * ``harmonic_load`` -- a design guide's harmonic walking force
   ``-W (1 + sum_h alpha_h sin(h theta - phi_h))`` at the walker's own pacing frequency,
@@ -52,9 +52,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _deck_kernel as DKL
-from . import _kernel as K
+from . import engine
 from .solver import SolverSettings
+from .walkers import Walkers
 
 __all__ = ["PAIRED_MODELS", "HARMONIC_LOAD_MODELS", "PairedModels", "Footfalls", "FootfallTable",
            "footfalls_exact", "footfall_table", "harmonic_amplitudes", "paired_seed", "paired_statistics",
@@ -248,45 +248,40 @@ def _n_tau(step_time, dt):
     return int(math.ceil(2.0 * float(np.max(step_time, initial=0.0)) / dt)) + 4
 
 
-def footfalls_exact(mass, k_leg, leg_length, c_leg, theta0, energy, apex_height, step_time,
-                    solver: SolverSettings) -> Footfalls:
+def footfalls_exact(walkers, solver: SolverSettings) -> Footfalls:
     """Footfalls computed walker by walker (identical parameter sets once) on rigid ground.
 
-    ``step_time`` [s] is the gait's (to size the runs); the other arrays as
-    :class:`hsi_crowd.engine.WalkerArrays` (SI, radians).
+    ``walkers``: :class:`hsi_crowd.walkers.Walkers` with their periodic gaits (the apex
+    height starts the run, the step time sizes it).
     """
-    cols = [np.ascontiguousarray(a, float) for a in (apex_height, mass, k_leg, leg_length, c_leg, theta0,
-                                                      energy, step_time)]
+    w = walkers
+    cols = [np.ascontiguousarray(a, float) for a in (w.apex_height, w.mass, w.k_leg, w.leg_length, w.c_leg,
+                                                      w.theta0, w.energy, w.step_time)]
     n = cols[0].size
     if n == 0:
         return Footfalls.empty(solver.dt)
     key = np.stack(cols, axis=1)
     uniq, inv = np.unique(key, axis=0, return_inverse=True)
     inv = inv.reshape(-1)
-    nt = _n_tau(uniq[:, 7], solver.dt)
-    F = np.zeros((uniq.shape[0], nt))
-    out = np.zeros((uniq.shape[0], K.NFF))
-    u = [np.ascontiguousarray(uniq[:, i]) for i in range(8)]
-    K.footfalls(u[0], u[1], u[2], u[3], u[4], u[5], u[6], solver.dt, solver.integrator_code,
-                solver.control_code, FOOTFALL_TD, u[7], F, out)
-    bad = out[:, K.FF_STATUS] != 0
+    F, r = engine.footfalls(*(uniq[:, i] for i in range(8)), solver, FOOTFALL_TD, _n_tau(uniq[:, 7], solver.dt))
+    bad = r["status"] != 0
     if bad.any():
         log.debug("%d of %d distinct walkers without a rigid-ground footfall (status %s)", int(bad.sum()),
-                  bad.size, sorted(set(out[bad, K.FF_STATUS].astype(int))))
-    return _from_rows(F[inv], out[inv], solver.dt)
-
-
-def _from_rows(F, out, dt) -> Footfalls:
-    ok = out[:, K.FF_STATUS] == 0
-    return Footfalls(force=np.where(ok[:, None], F, 0.0), dt=float(dt), t_td=out[:, K.FF_TD].copy(),
-                     x_td=out[:, K.FF_XTD].copy(), step_time=out[:, K.FF_T].copy(),
-                     step_length=out[:, K.FF_STEP].copy(), contact_time=out[:, K.FF_TC].copy(),
-                     dlf=out[:, K.FF_DLF0:K.FF_DLF3 + 1].copy(), phase=out[:, K.FF_PH1:K.FF_PH3 + 1].copy(),
-                     valid=ok)
+                  bad.size, sorted(set(r["status"][bad].tolist())))
+    ok = ~bad[inv]
+    return Footfalls(force=np.where(ok[:, None], F[inv], 0.0), dt=float(solver.dt), t_td=r["t_td"][inv],
+                     x_td=r["x_td"][inv], step_time=r["step_time"][inv], step_length=r["step_length"][inv],
+                     contact_time=r["contact_time"][inv], dlf=r["dlf"][inv], phase=r["phase"][inv], valid=ok)
 
 
 #: points of the normalised time tau / Tc of a footfall table
 _NU = 1025
+#: columns of a footfall table's scalars: times [s], step length and touch-down position
+#: [m], DLF0..DLF3 [-], phases 1..3 [rad]
+_TABLE_COLUMNS = ("t_td", "contact_time", "step_time", "step_length", "x_td", "dlf0", "dlf1", "dlf2", "dlf3",
+                  "phase1", "phase2", "phase3")
+_DLFS = slice(5, 9)
+_PHASES = slice(9, 12)
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,7 +296,7 @@ class FootfallTable:
 
     theta0: np.ndarray  # [rad] stable nodes
     profile: np.ndarray  # (n_nodes, _NU) [-] F / W at u
-    scalars: np.ndarray  # (n_nodes, NFF) the footfall summary rows
+    scalars: np.ndarray  # (n_nodes, 12) the footfalls' scalars, columns _TABLE_COLUMNS (phases last)
     dt: float
 
     @classmethod
@@ -313,10 +308,10 @@ class FootfallTable:
         m = np.full(th.size, 80.0)
         l0 = np.full(th.size, table.leg_length)
         k = table.k_factor * 1600.0 / (l0 * (1.0 - np.sin(th)))
-        c = 2.0 * table.damping_ratio * np.sqrt(k * m)
         s = table.solver
-        ff = footfalls_exact(m, k, l0, c, th, table.energy_per_mass * m, table.apex_height[sel],
-                             table.step_time[sel], s)
+        ff = footfalls_exact(Walkers(mass=m, leg_length=l0, damping_ratio=np.full(th.size, table.damping_ratio),
+                                     theta0=th, k_leg=k, energy=table.energy_per_mass * m,
+                                     apex_height=table.apex_height[sel], step_time=table.step_time[sel]), s)
         # the widest run of nodes with a footfall (the gait table's stable range can hold
         # gaits that stumble within a few steps from the apex-map start: no swing clearance)
         run = _widest_run(ff.valid)
@@ -325,13 +320,12 @@ class FootfallTable:
         prof = np.empty((th.size, _NU))
         tau = np.arange(ff.force.shape[1]) * s.dt
         for i in range(th.size):
-            f = ff.force[i] / (80.0 * K.G)
+            f = ff.force[i] / (80.0 * engine.G)
             tc = ff.contact_time[i]
             # the sampled footfall with its exact zero at toe-off
             jj = tau < tc
             prof[i] = np.interp(u * tc, np.append(tau[jj], tc), np.append(f[jj], 0.0))
-        rows = np.column_stack([ff.t_td, ff.contact_time, ff.step_time, ff.step_length, ff.x_td,
-                                np.zeros(th.size), ff.dlf, ff.phase])
+        rows = np.column_stack([ff.t_td, ff.contact_time, ff.step_time, ff.step_length, ff.x_td, ff.dlf, ff.phase])
         return cls(th, prof, rows, s.dt)
 
     def covers(self, theta0) -> np.ndarray:
@@ -354,20 +348,22 @@ class FootfallTable:
             raise ValueError("theta0 outside the footfall table's range")
         # phases are continuous in theta0 (unwrap across the nodes before interpolating)
         rows = self.scalars.copy()
-        rows[:, K.FF_PH1:] = np.unwrap(rows[:, K.FF_PH1:], axis=0)
+        rows[:, _PHASES] = np.unwrap(rows[:, _PHASES], axis=0)
         r = CubicSpline(self.theta0, rows, axis=0)(theta0)
-        r[:, K.FF_PH1:] %= 2 * np.pi
+        r[:, _PHASES] %= 2 * np.pi
         p = CubicSpline(self.theta0, self.profile, axis=0)(theta0)
-        tc = r[:, K.FF_TC]
-        nt = _n_tau(r[:, K.FF_T], self.dt)
+        col = {name: r[:, i] for i, name in enumerate(_TABLE_COLUMNS[:5])}
+        tc = col["contact_time"]
+        nt = _n_tau(col["step_time"], self.dt)
         tau = np.arange(nt) * self.dt
         u = np.linspace(0.0, 1.0, _NU)
         F = np.zeros((theta0.size, nt))
-        wgt = mass * K.G
+        wgt = mass * engine.G
         for i in range(theta0.size):
             jj = tau < tc[i]
             F[i, jj] = wgt[i] * np.interp(tau[jj] / tc[i], u, p[i])
-        return _from_rows(F, r, self.dt)
+        return Footfalls(force=F, dt=float(self.dt), **{k: v.copy() for k, v in col.items()},
+                         dlf=r[:, _DLFS].copy(), phase=r[:, _PHASES].copy(), valid=np.ones(theta0.size, bool))
 
 
 def _widest_run(ok) -> slice:
@@ -404,16 +400,6 @@ def _start_times(arrival, dt):
     return np.ceil(np.asarray(arrival, float) / dt - 1e-12) * dt
 
 
-def _station_dict(ST, nring, nwin) -> dict:
-    n = np.maximum(ST[DKL.ST_N], 1.0)
-    maxrms = ST[DKL.ST_MAXRMS].copy()
-    if nring < nwin and nring > 0:  # runs shorter than the RMS window: the RMS over what there is
-        maxrms = np.sqrt(ST[DKL.ST_RINGSUM] / nring)
-    return {"peak_acceleration": ST[DKL.ST_MAXA].copy(), "max_1s_rms_acceleration": maxrms,
-            "rms_acceleration": np.sqrt(ST[DKL.ST_SUMA2] / n), "peak_displacement": ST[DKL.ST_MAXW].copy(),
-            "rms_displacement": np.sqrt(ST[DKL.ST_SUMW2] / n)}
-
-
 def paired_statistics(bridge, walkers, footfalls: Footfalls, spec: PairedModels, solver: SolverSettings,
                       stations, *, seed=None, accepted=None, n_samples_min=0,
                       rms_window=1.0, time_series=False) -> dict:
@@ -422,8 +408,8 @@ def paired_statistics(bridge, walkers, footfalls: Footfalls, spec: PairedModels,
     Parameters
     ----------
     bridge : ModalModel
-    walkers : hsi_crowd.engine.WalkerArrays
-        The walkers the HSI run walks (mass, arrival, start x0 [m]).
+    walkers : hsi_crowd.walkers.Walkers
+        The walkers the HSI run walks (mass, arrival, start :meth:`~hsi_crowd.walkers.Walkers.start_x`).
     footfalls : Footfalls
         Their rigid-ground footfalls (same order).
     spec : PairedModels
@@ -464,7 +450,7 @@ def paired_statistics(bridge, walkers, footfalls: Footfalls, spec: PairedModels,
     rng = np.random.default_rng(paired_seed(seed))
     psi = rng.uniform(0.0, 2.0 * np.pi, size=accepted.size)[accepted]
     t0 = _start_times(walkers.arrival, dt)
-    x0 = np.asarray(walkers.x0, float)
+    x0 = walkers.start_x(solver.approach_steps)
     ok = footfalls.valid
     T = np.where(ok, footfalls.step_time, 1.0)
     s = np.where(ok, footfalls.step_length, 1.0)
@@ -499,24 +485,15 @@ def paired_statistics(bridge, walkers, footfalls: Footfalls, spec: PairedModels,
         if model == "moving_force" and ff_t.size and nm:
             phi = np.ascontiguousarray(bridge.mode_shapes(ff_x).T)
             order = np.argsort(ff_t, kind="stable")
-            DKL.footfall_loads(q, dt, np.ascontiguousarray(ff_t[order]), np.ascontiguousarray(ff_w[order]),
-                               np.ascontiguousarray(phi[order]), footfalls.force)
+            engine.footfall_modal_loads(q, dt, ff_t[order], ff_w[order], phi[order], footfalls.force)
         elif model == "harmonic_load" and ok.any() and nm:
             alphas, phases = harmonic_amplitudes(spec.harmonic_load, 1.0 / T)
-            P = np.zeros((n, DKL.NH))
-            P[:, DKL.H_W] = np.asarray(walkers.mass, float) * K.G
-            P[:, DKL.H_F] = 1.0 / T
-            P[:, DKL.H_PSI] = psi
-            P[:, DKL.H_T0] = t0
-            P[:, DKL.H_TON] = t_on
-            P[:, DKL.H_TOFF] = t_off
-            P[:, DKL.H_X0] = x0
-            P[:, DKL.H_V] = v
-            DKL.harmonic_loads(q, dt, P[ok], np.ascontiguousarray(alphas[ok]), phases, int(kind), tab, span)
-        ST = np.zeros((DKL.NST, stations.size))
-        rec = np.zeros((ns if time_series else 0, 2 * stations.size))
-        nring = DKL.modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec)
-        out[model] = _station_dict(ST, nring, nwin)
+            engine.harmonic_modal_loads(q, dt, weight=(np.asarray(walkers.mass, float) * engine.G)[ok],
+                                        frequency=(1.0 / T)[ok], phase=psi[ok], t0=t0[ok], t_on=t_on[ok],
+                                        t_off=t_off[ok], x0=x0[ok], speed=v[ok], alphas=alphas[ok], phases=phases,
+                                        deck=(kind, tab), span=span)
+        stats, rec = engine.deck_response(q, dt, om, xi, Mm, phi_st, nwin, time_series)
+        out[model] = stats
         if time_series:
             out["_series"][model] = rec
     return out

@@ -30,7 +30,7 @@ from .gait import NoGaitError, find_gait
 from .moving_force import (HarmonicLoad, footfall_moving_load, harmonic_load_from_walk, harmonic_moving_load,
                            on_deck_steps)
 from .pedestrian import PAPER_WALKER, Walker
-from .simulation import gait_solver, simulate_walk, walk_summary
+from .simulation import gait_solver, simulate_walk
 from .solver import SolverSettings
 
 __all__ = ["PaperSettings", "CaseResult", "run_case", "sweep_case", "run_sweep", "reproduce_paper",
@@ -119,18 +119,20 @@ class CaseResult:
     harmonic: object  # harmonic load with the coefficients of its own rigid-ground GRF
     literature: object  # harmonic load with the literature coefficients
     load: HarmonicLoad  # the fitted harmonic load
+    hsi_summary: dict  # summary of the coupled walk (hsi_crowd.simulation.SUMMARY_KEYS)
+    rigid_summary: dict  # summary of the rigid-ground walk
 
 
 def run_case(walker: Walker, bridge, solver: SolverSettings = SolverSettings()) -> CaseResult:
     """The coupled walk, the rigid-ground walk and the three moving-force baselines."""
     gait = find_gait(walker, gait_solver(walker, solver))  # the same periodic gait starts both walks
-    hsi = simulate_walk(walker, bridge, solver, gait=gait)
-    rigid = simulate_walk(walker, None, solver, rigid_span=bridge.span, gait=gait)
+    hsi, hsi_summary = simulate_walk(walker, bridge, solver, gait=gait)
+    rigid, rigid_summary = simulate_walk(walker, None, solver, rigid_span=bridge.span, gait=gait)
     load = harmonic_load_from_walk(rigid)
     t = rigid["time"].values
     lit = HarmonicLoad.literature(load.weight, load.step_frequency, load.speed, load.x0)
     return CaseResult(hsi, rigid, footfall_moving_load(rigid, bridge), harmonic_moving_load(load, bridge, t),
-                      harmonic_moving_load(lit, bridge, t), load)
+                      harmonic_moving_load(lit, bridge, t), load, hsi_summary, rigid_summary)
 
 
 def step_table(walk):
@@ -188,10 +190,10 @@ def _rel(a, b):
 
 def peak_comparison(case: CaseResult) -> dict:
     """Peak midspan response of the coupled walk against the moving-force baselines."""
-    s = walk_summary(case.hsi)
+    s = case.hsi_summary
     st = step_table(case.hsi)
     _, dg = grf_step_difference(case.hsi, case.rigid)
-    out = {"rigid_step_frequency_hz": walk_summary(case.rigid)["step_frequency_hz"],
+    out = {"rigid_step_frequency_hz": case.rigid_summary["step_frequency_hz"],
            "peak_midspan_acceleration_m_s2": s["peak_midspan_acceleration_m_s2"],
            "peak_midspan_displacement_m": s["peak_midspan_displacement_m"]}
     for name, ds in (("footfall", case.footfall), ("harmonic", case.harmonic), ("literature", case.literature)):
@@ -219,7 +221,7 @@ def sweep_case(theta0_deg: float, n_modes: int = 3, dt: float = 1e-3, integrator
         log.warning("theta0 %.2f deg: %s", theta0_deg, exc)
         row["status"] = "no_gait"
         return row
-    s = walk_summary(case.hsi)
+    s = case.hsi_summary
     row.update({k: s[k] for k in SWEEP_COLUMNS if k in s})
     if s["status"] == "crossed":
         row.update(peak_comparison(case))
@@ -344,7 +346,7 @@ def findings(base: CaseResult, resonant: CaseResult, uncontrolled, sweep, f1: fl
         f"Per-step peak control force {fb.min():.2f} to {fb.max():.2f} N (spread "
         f"{100 * (fb.max() - fb.min()) / fb.mean():.1f} % of its mean {fb.mean():.2f} N).",
         (fb.max() - fb.min()) / fb.mean() < 0.05)
-    s_unc = walk_summary(uncontrolled)
+    uncontrolled, s_unc = uncontrolled  # the Walk without control: (dataset, summary)
     n_td = int((uncontrolled["event_kind"].values == 0).sum())
     add("Without the control force the walker stumbles after a few steps.",
         f"Control off: {s_unc['status']} after {n_td} touch-downs, at t = "
@@ -352,7 +354,7 @@ def findings(base: CaseResult, resonant: CaseResult, uncontrolled, sweep, f1: fl
         f"(reason: {_stumble_reason(uncontrolled.attrs['stumble_reason'])}).",
         s_unc["status"] == "stumbled")
     from .spectra import harmonic_peaks, walk_spectrum
-    fs = walk_summary(base.hsi)["step_frequency_hz"]
+    fs = base.hsi_summary["step_frequency_hz"]
     parts, ok = [], True
     for var, nh in (("midspan_displacement", 4), ("midspan_acceleration", 5)):
         sp = walk_spectrum(base.hsi, var)

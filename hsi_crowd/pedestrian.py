@@ -13,9 +13,12 @@ import math
 import numbers
 from dataclasses import dataclass, replace
 
-__all__ = ["Walker", "leg_stiffness_eq8", "PAPER_WALKER", "GEYER_2006_WALKER", "G"]
+import numpy as np
 
-G = 9.81  # [m/s^2] gravitational acceleration (the kernel uses the same value)
+from .constants import G  # [m/s^2] gravitational acceleration, the value compiled into the kernel
+
+__all__ = ["Walker", "leg_stiffness_eq8", "leg_damping_coefficient", "PAPER_WALKER", "GEYER_2006_WALKER", "G"]
+
 MAX_MASS_KG = 1000.0  # [kg] upper bound of a walker's mass
 MAX_LEG_LENGTH_M = 5.0  # [m] upper bound of a walker's leg length
 
@@ -44,6 +47,15 @@ def leg_stiffness_eq8(theta0: float, leg_length: float = 1.0, mass: float = 80.0
     if not (0.0 < theta0 < math.pi / 2):
         raise ValueError(f"theta0 = {math.degrees(theta0)!r} deg: angle of attack must lie in (0, 90) deg")
     return 1600.0 / (leg_length * (1.0 - math.sin(theta0))) * (mass / 80.0)
+
+
+def leg_damping_coefficient(damping_ratio, k_leg, mass):
+    """Leg damping coefficient ``c_leg = 2 xi_h sqrt(k_leg m_h)`` (MODEL.md 2). [N s/m]
+
+    The one place it is computed: for a :class:`Walker` and for the arrays of
+    :class:`hsi_crowd.walkers.Walkers` (damping ratio [-], stiffness [N/m], mass [kg]).
+    """
+    return 2.0 * np.asarray(damping_ratio, float) * np.sqrt(np.asarray(k_leg, float) * np.asarray(mass, float))
 
 
 @dataclass(frozen=True)
@@ -124,7 +136,7 @@ class Walker:
     @property
     def c_leg(self) -> float:
         """Leg damping coefficient c_leg = 2 xi_h sqrt(k_leg m_h). [N s/m]"""
-        return 2.0 * self.leg_damping_ratio * math.sqrt(self.k_leg * self.mass)
+        return float(leg_damping_coefficient(self.leg_damping_ratio, self.k_leg, self.mass))
 
     @property
     def theta0_deg(self) -> float:

@@ -2,7 +2,7 @@
 
 A :class:`Population` names one distribution per walker parameter (mass, angle of
 attack *or* target pacing frequency, leg stiffness, energy, leg length, leg damping)
-and draws a :class:`PedestrianSample` of plain float64 arrays for the simulation layer.
+and draws :class:`~hsi_crowd.walkers.Walkers` (plain float64 arrays) for the simulation layer.
 
 Conventions
 -----------
@@ -26,11 +26,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy import special, stats
 
+from .errors import ParameterError
+from .walkers import Walkers
+
 __all__ = [
     "as_generator", "ParameterError", "Distribution", "Fixed", "Normal", "LogNormal",
     "Uniform", "Truncated", "distribution_from_dict", "eq8_leg_stiffness", "Population",
-    "PedestrianSample", "PAPER_PEDESTRIAN_POPULATION", "LITERATURE_POPULATION",
-    "POPULATION_PRESETS", "EQ8_REFERENCE_MASS_KG", "CalibratedPopulation", "CalibratedSample",
+    "PAPER_PEDESTRIAN_POPULATION", "LITERATURE_POPULATION",
+    "POPULATION_PRESETS", "EQ8_REFERENCE_MASS_KG", "CalibratedPopulation",
     "MEASURED_FORCE_POPULATION", "DLF1_RELATIONS", "population_from_dict",
 ]
 
@@ -38,14 +41,6 @@ __all__ = [
 EQ8_REFERENCE_MASS_KG = 80.0
 #: Numerator of paper eq. 8, ``k l0 (1 - sin theta0)``. [N]
 EQ8_COEFFICIENT_N = 1600.0
-
-
-class ParameterError(ValueError):
-    """A ValueError that also records the offending parameter name in ``.parameter``."""
-
-    def __init__(self, parameter: str, message: str):
-        super().__init__(f"{parameter} = {message}")
-        self.parameter = parameter
 
 
 def as_generator(seed=None) -> np.random.Generator:
@@ -325,52 +320,6 @@ def eq8_leg_stiffness(theta0_rad, leg_length_m=1.0, mass_kg=EQ8_REFERENCE_MASS_K
     return k if k.ndim else float(k)
 
 
-_ARRAYS = ("mass_kg", "theta0_rad", "target_frequency_hz", "k_leg_n_per_m", "k_leg_factor",
-           "energy_j", "leg_length_m", "damping_ratio")
-
-
-@dataclass(frozen=True, eq=False)
-class PedestrianSample:
-    """``n`` drawn pedestrians as read-only float64 arrays of length ``n`` (SI, radians)."""
-
-    mass_kg: np.ndarray  # [kg] body mass m_h
-    theta0_rad: np.ndarray  # [rad] angle of attack; NaN where the gait is frequency-targeted
-    target_frequency_hz: np.ndarray  # [Hz] target step frequency; NaN where theta0 is given
-    k_leg_n_per_m: np.ndarray  # [N/m] leg stiffness; NaN where tied to eq. 8
-    k_leg_factor: np.ndarray  # [-] eq. 8 scatter multiplier; NaN where k_leg is given
-    energy_j: np.ndarray  # [J] energy E0 held by the control force
-    leg_length_m: np.ndarray  # [m] rest leg length l0
-    damping_ratio: np.ndarray  # [-] leg damping ratio xi_h (c = 2 xi sqrt(k m))
-
-    def __post_init__(self):
-        n = None
-        for name in _ARRAYS:
-            a = np.array(getattr(self, name), dtype=np.float64)
-            if a.ndim != 1 or (n is not None and a.size != n):
-                raise ParameterError(name, f"array of shape {a.shape}: need 1-D arrays of one length")
-            n = a.size
-            a.setflags(write=False)
-            object.__setattr__(self, name, a)
-
-    def __len__(self) -> int:
-        return self.mass_kg.size
-
-    @property
-    def frequency_targeted(self) -> np.ndarray:
-        """True where theta0 is still to be resolved from the target frequency."""
-        return np.isnan(self.theta0_rad)
-
-    def resolve_k_leg(self, theta0_rad=None) -> np.ndarray:
-        """Leg stiffness [N/m]: the drawn one, or ``factor * eq8(theta0) * m / 80 kg``.
-
-        ``theta0_rad`` [rad] overrides the sampled angles (for frequency-targeted walkers,
-        pass the angles the gait code resolved).
-        """
-        th = self.theta0_rad if theta0_rad is None else np.asarray(theta0_rad, float)
-        tied = self.k_leg_factor * eq8_leg_stiffness(th, self.leg_length_m, self.mass_kg)
-        return np.where(np.isnan(self.k_leg_n_per_m), tied, self.k_leg_n_per_m)
-
-
 def _require_support(name, dist, low, high, unit, low_open=True, high_open=False):
     """The support of ``dist`` must lie in the closed interval; an open end may be touched
     only by a continuous distribution (probability zero), not by a Fixed value."""
@@ -435,8 +384,11 @@ class Population:
     def frequency_targeted(self) -> bool:
         return self.theta0_deg is None
 
-    def sample(self, rng, n: int) -> PedestrianSample:
-        """Draw ``n`` pedestrians; ``rng`` is an int, SeedSequence or Generator."""
+    def sample(self, rng, n: int) -> Walkers:
+        """Draw ``n`` pedestrians; ``rng`` is an int, SeedSequence or Generator.
+
+        Returns their drawn parameters (:class:`~hsi_crowd.walkers.Walkers`; theta0 NaN where
+        frequency-targeted, k_leg NaN where tied to eq. 8 with its scatter factor)."""
         rng, n = as_generator(rng), _check_count(n)
         nan = np.full(n, np.nan)
         u_mass = _open_uniform(rng, n)
@@ -460,7 +412,8 @@ class Population:
             u_leg = special.ndtr(r * special.ndtri(u_mass) + math.sqrt(1.0 - r * r) * special.ndtri(u_leg))
         leg = self.leg_length.ppf(u_leg)
         damping = self.damping_ratio.ppf(_open_uniform(rng, n))
-        return PedestrianSample(mass, theta0, f_target, k_leg, factor, energy, leg, damping)
+        return Walkers(mass=mass, leg_length=leg, damping_ratio=damping, theta0=theta0, k_leg=k_leg, energy=energy,
+                       k_leg_factor=factor, target_frequency=f_target)
 
     def to_dict(self) -> dict:
         d = {}
@@ -517,26 +470,6 @@ def _kerr_1998_dlf1(f):
 DLF1_RELATIONS = {"young2001": _young_2001_dlf1, "kerr1998": _kerr_1998_dlf1}
 #: Policies for draws the walker family cannot reach (see CalibratedPopulation).
 UNREACHABLE_POLICIES = ("nearest", "reject")
-
-
-@dataclass(frozen=True, eq=False)
-class CalibratedSample:
-    """``n`` drawn targets of a :class:`CalibratedPopulation` (float64 arrays, SI)."""
-
-    mass_kg: np.ndarray  # [kg]
-    target_frequency_hz: np.ndarray  # [Hz] pacing frequency
-    target_step_length_m: np.ndarray  # [m]
-    target_dlf1: np.ndarray  # [-]
-    leg_length_m: np.ndarray  # [m]
-    damping_ratio: np.ndarray  # [-]
-
-    def __len__(self) -> int:
-        return self.mass_kg.size
-
-    @property
-    def target_speed_m_s(self) -> np.ndarray:
-        """Walking speed = pacing frequency x step length. [m/s]"""
-        return self.target_frequency_hz * self.target_step_length_m
 
 
 @dataclass(frozen=True)
@@ -599,8 +532,12 @@ class CalibratedPopulation:
 
     frequency_targeted = True
 
-    def sample(self, rng, n: int) -> CalibratedSample:
-        """Draw ``n`` walkers' targets; ``rng`` is an int, SeedSequence or Generator."""
+    def sample(self, rng, n: int) -> Walkers:
+        """Draw ``n`` walkers' targets; ``rng`` is an int, SeedSequence or Generator.
+
+        Returns :class:`~hsi_crowd.walkers.Walkers` with mass, leg length, damping ratio and
+        the targets (pacing frequency, step length, DLF1); theta0, k_leg and E0 are NaN
+        until :func:`hsi_crowd.calibration.calibrate` finds them."""
         rng, n = as_generator(rng), _check_count(n)
         mass = self.mass.ppf(_open_uniform(rng, n))
         f = self.pacing_frequency_hz.ppf(_open_uniform(rng, n))
@@ -612,8 +549,8 @@ class CalibratedPopulation:
         b = special.ndtr((self.dlf1_high - mu) / sd)
         dlf1 = np.clip(mu + sd * special.ndtri(a + u * (b - a)), self.dlf1_low, self.dlf1_high)
         leg = self.leg_length.ppf(_open_uniform(rng, n))
-        arr = lambda x: np.asarray(x, float)  # noqa: E731
-        return CalibratedSample(arr(mass), arr(f), arr(s), arr(dlf1), arr(leg), np.full(n, self.damping_ratio))
+        return Walkers(mass=mass, leg_length=leg, damping_ratio=np.full(n, self.damping_ratio), target_frequency=f,
+                       target_step_length=s, target_dlf1=dlf1)
 
     def to_dict(self) -> dict:
         d = {"model": self.kind}

@@ -24,6 +24,8 @@ from __future__ import annotations
 import math
 import os
 
+from .constants import G
+
 __all__ = ["ResourceError", "available_memory", "free_disk", "walk_bytes", "crowd_bytes", "check_bytes",
            "check_n_boot", "MAX_N_BOOT", "MAX_WALKERS", "fmt_bytes"]
 
@@ -83,15 +85,15 @@ def check_bytes(name, value, unit, need, what, avoid="", available=None) -> None
 
 def walk_bytes(n_steps, n_modes, n_stations=1) -> int:
     """Memory of one walk's time series. [bytes]"""
-    from . import _kernel as K
+    from .engine import WALKER_RECORD_WIDTH
 
-    return int(3 * n_steps * (K.NRP + 2 * n_stations + 3 * n_modes + 2) * _D)
+    return int(3 * n_steps * (WALKER_RECORD_WIDTH + 2 * n_stations + 3 * n_modes + 2) * _D)
 
 
 def walk_steps(span, dt, energy, mass, leg_length, approach_steps=3) -> int:
     """Grid steps of a walk across ``span`` [m]: its path at the speed its energy allows over
     standing at rest length (at least 0.3 m/s), as the kernel sizes its run."""
-    ke = max(float(energy) - float(mass) * 9.81 * float(leg_length), 0.0)
+    ke = max(float(energy) - float(mass) * G * float(leg_length), 0.0)
     v = max(math.sqrt(2.0 * ke / float(mass)), 0.3)
     path = float(span) + approach_steps * 0.8 * float(leg_length) + 5.0
     return int((2.0 * path / v + 5.0) / float(dt)) + 1

@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 from hsi_crowd import bridge as bridge_mod
-from hsi_crowd import engine, gait, simulation
+from hsi_crowd import gait, simulation
 from hsi_crowd.pedestrian import G, GEYER_2006_WALKER, PAPER_WALKER
 from hsi_crowd.solver import SolverSettings
+from hsi_crowd.walkers import Walkers
 
 
 @pytest.fixture(scope="session")
@@ -61,7 +62,8 @@ def geyer_gait(geyer_walker):
 
 @pytest.fixture(scope="session")
 def base_walk(paper_walker, paper_bridge3, base_solver, paper_gait):
-    """The paper's base case: one walker across the paper's bridge (a ~36 s crossing)."""
+    """The paper's base case: one walker across the paper's bridge (a ~36 s crossing), a
+    :class:`hsi_crowd.simulation.Walk` (``.dataset``, ``.summary``)."""
     return simulation.simulate_walk(paper_walker, paper_bridge3, base_solver, gait=paper_gait)
 
 
@@ -84,7 +86,7 @@ def apex_speed():
 
 
 def _walker_arrays(walker, x0, z0, ud0=None, arrival=0.0):
-    """Kernel arrays for walkers that share parameters: one per entry of x0 (and arrival)."""
+    """Walkers that share parameters, one per entry of x0 (and arrival), for engine.run_walkers."""
     x0 = np.atleast_1d(np.asarray(x0, float))
     n = x0.size
     arrival = np.broadcast_to(np.asarray(arrival, float), (n,)).copy()
@@ -94,15 +96,14 @@ def _walker_arrays(walker, x0, z0, ud0=None, arrival=0.0):
     def full(v):
         return np.full(n, float(v))
 
-    return engine.WalkerArrays(mass=full(walker.mass), k_leg=full(walker.k_leg),
-                               leg_length=full(walker.leg_length), c_leg=full(walker.c_leg),
-                               theta0=full(walker.theta0), energy=full(walker.energy),
-                               arrival=arrival, x0=x0, z0=full(z0), ud0=full(ud0))
+    return Walkers(mass=full(walker.mass), k_leg=full(walker.k_leg), leg_length=full(walker.leg_length),
+                   damping_ratio=full(walker.leg_damping_ratio), theta0=full(walker.theta0),
+                   energy=full(walker.energy), arrival=arrival, x0=x0, apex_height=full(z0), apex_speed=full(ud0))
 
 
 @pytest.fixture(scope="session")
 def walker_arrays():
-    """Function (walker, x0, z0, ud0=None, arrival=0) -> engine.WalkerArrays.
+    """Function (walker, x0, z0, ud0=None, arrival=0) -> hsi_crowd.walkers.Walkers.
 
     The walker starts at ``arrival`` in single support, COM straight above the stance
     foot at ``x0``, height ``z0``, ``z' = 0``, ``u' = ud0`` (from E0 if None).

@@ -26,12 +26,14 @@ UNITS = {
 
 @pytest.fixture(scope="module")
 def stumbled_walk(paper_walker):
+    """A Walk (dataset, summary), like the conftest walks: the damped walker without control."""
     return simulation.simulate_walk(paper_walker, None, SolverSettings(control="none"))
 
 
 @pytest.mark.parametrize("which", ["base_walk", "rigid_walk", "stumbled_walk"])
 def test_every_variable_and_coordinate_has_units_and_long_name(request, which):
-    ds = request.getfixturevalue(which)
+    ds = request.getfixturevalue(which).dataset
+
     def has(name, key):
         return bool(str(ds[name].attrs.get(key, "")).strip())
 
@@ -43,7 +45,7 @@ def test_every_variable_and_coordinate_has_units_and_long_name(request, which):
 
 
 def test_required_time_series_and_events_are_there(base_walk):
-    ds = base_walk
+    ds = base_walk.dataset
     for v in ("midspan_displacement", "midspan_acceleration", "com_x", "com_z", "com_vx", "com_vz", "com_ax",
               "com_az", "grf_total", "control_force", "energy", "gait_phase"):
         assert ds[v].dims == ("time",), v
@@ -63,7 +65,7 @@ def test_required_time_series_and_events_are_there(base_walk):
 
 
 def test_version_and_parameters_in_attrs(base_walk, paper_walker, paper_bridge3):
-    a = base_walk.attrs
+    a = base_walk.dataset.attrs
     assert a["hsi_crowd_version"] == hsi_crowd.__version__
     assert a["title"] and hsi_crowd.__version__ in a["history"]
     assert a["gravity_m_s2"] == 9.81
@@ -84,17 +86,18 @@ def test_version_and_parameters_in_attrs(base_walk, paper_walker, paper_bridge3)
     assert a["bridge_bending_stiffness_n_m2"] == 9.78e9 and a["bridge_mass_per_length_kg_m"] == 2840.0
     np.testing.assert_allclose(json.loads(a["bridge_frequencies_hz"]), paper_bridge3.frequencies, rtol=1e-15)
     np.testing.assert_allclose(json.loads(a["bridge_damping_ratios"]), 0.02)
-    np.testing.assert_allclose(base_walk["frequency"].values, paper_bridge3.frequencies, rtol=1e-15)
+    np.testing.assert_allclose(base_walk.dataset["frequency"].values, paper_bridge3.frequencies, rtol=1e-15)
     # the gait it started on and the summary
     assert a["gait_step_frequency_hz"] > 0 and a["summary_apex_height_m"] > 0
     assert {k for k in a if k.startswith("summary_")} == {f"summary_{k}" for k in simulation.SUMMARY_KEYS}
 
 
 def test_rigid_and_stumbled_attrs(rigid_walk, stumbled_walk):
-    assert rigid_walk.attrs["bridge_type"] == "rigid" and rigid_walk.attrs["bridge_n_modes"] == 0
-    assert rigid_walk.sizes["mode"] == 0
-    assert math.isnan(rigid_walk.attrs["stumble_time_s"])
-    a = stumbled_walk.attrs
+    rigid = rigid_walk.dataset
+    assert rigid.attrs["bridge_type"] == "rigid" and rigid.attrs["bridge_n_modes"] == 0
+    assert rigid.sizes["mode"] == 0
+    assert math.isnan(rigid.attrs["stumble_time_s"])
+    a = stumbled_walk.dataset.attrs
     assert a["summary_status"] == "stumbled"
     assert a["stumble_time_s"] > 0 and math.isfinite(a["stumble_x_m"]) and a["stumble_reason"] > 0
     assert a["solver_control"] == "none"
@@ -102,7 +105,7 @@ def test_rigid_and_stumbled_attrs(rigid_walk, stumbled_walk):
 
 @pytest.mark.parametrize("which", ["base_walk", "stumbled_walk"])
 def test_attrs_survive_netcdf(request, tmp_path, which):
-    ds = request.getfixturevalue(which)
+    ds = request.getfixturevalue(which).dataset
     path = tmp_path / f"{which}.nc"
     ds.to_netcdf(path, engine="h5netcdf")
     with xr.open_dataset(path, engine="h5netcdf") as back:

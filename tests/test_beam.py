@@ -25,9 +25,9 @@ import math
 import numpy as np
 import pytest
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import engine, simulation
 from hsi_crowd.bridge import PAPER_BRIDGE, SimplySupportedBeam, TabulatedModes, paper_bridge
+from hsi_crowd.engine import EventKind
 from hsi_crowd.solver import SolverSettings
 
 EI = PAPER_BRIDGE["bending_stiffness"]  # [N m^2]
@@ -131,18 +131,18 @@ def free_decay(paper_walker, paper_gait, paper_bridge3, walker_arrays, base_solv
     res = engine.run_walkers(wa, paper_bridge3, SPAN, base_solver, stations=(SPAN / 2,), record_every=1,
                              record_walker=0, event_capacity=1000)
     ev = res.events
-    t_left = res.PD[K.A_T_END, 0]
-    assert res.PI[K.I_PHASE, 0] == K.PH_DONE
+    t_left = res.outcomes.end_time[0]
+    assert res.outcomes.crossed[0]
     # first touch-down of walker 1 on the deck ends the free vibration
-    on_deck = (ev[:, K.E_PED] == 1) & (ev[:, K.E_KIND] == K.EV_TD) & (ev[:, K.E_X] >= 0.0)
-    t_back = ev[on_deck, K.E_T].min()
-    sel = (res.rec_t >= t_left) & (res.rec_t < t_back)
+    on_deck = (ev.walker == 1) & (ev.kind == EventKind.TOUCH_DOWN) & (ev.x >= 0.0)
+    t_back = ev.time[on_deck].min()
+    sel = (res.records.time >= t_left) & (res.records.time < t_back)
     return res, sel
 
 
 def test_free_vibration_is_the_damped_free_solution_of_each_mode(free_decay, paper_bridge3):
     res, sel = free_decay
-    t = res.rec_t[sel] - res.rec_t[sel][0]
+    t = res.records.time[sel] - res.records.time[sel][0]
     assert t[-1] > 20.0  # 20 s of free vibration (33 cycles of mode 1) or the test proves little
     nm = paper_bridge3.n_modes
     om, xi = paper_bridge3.angular_frequencies, paper_bridge3.damping_ratios
@@ -150,8 +150,8 @@ def test_free_vibration_is_the_damped_free_solution_of_each_mode(free_decay, pap
     # so 20 s of free vibration agree to ~1e-8; mode 3 (omega dt = 0.09) to ~1e-5 of its peak.
     tol = {0: 1e-7, 1: 1e-5, 2: 1e-4}
     for i in range(nm):
-        Y = res.rec_yv[sel, i]
-        V = res.rec_yv[sel, nm + i]
+        Y = res.records.modal_displacement[sel, i]
+        V = res.records.modal_velocity[sel, i]
         assert np.max(np.abs(Y)) > 0  # the walker did excite it
         w, z = om[i], xi[i]
         wd = w * math.sqrt(1 - z * z)
@@ -163,8 +163,8 @@ def test_free_vibration_is_the_damped_free_solution_of_each_mode(free_decay, pap
 
 def test_free_decay_log_decrement_and_frequency(free_decay, paper_bridge3, base_solver):
     res, sel = free_decay
-    t = res.rec_t[sel]
-    w = res.rec_st[sel, 0]  # midspan displacement [m]
+    t = res.records.time[sel]
+    w = res.records.displacement[sel, 0]  # midspan displacement [m]
     assert np.max(np.abs(w)) > 1e-5  # a measurable free vibration (~5e-5 m)
     dt = base_solver.dt
     # peaks after 2 s (mode 3 has decayed by exp(-xi w_3 2 s) = 0.02 by then), refined by a
@@ -222,7 +222,7 @@ def _modal_forcing(ds, bridge):
     grf = np.nan_to_num(ds.grf.values)  # vertical force on the walker, per foot slot [N]
     kind = ds.event_kind.values
     et, ex, el = ds.event_time.values, ds.event_x.values, ds.event_leg.values
-    tdto = (kind == K.EV_TD) | (kind == K.EV_TO)
+    tdto = (kind == EventKind.TOUCH_DOWN) | (kind == EventKind.TOE_OFF)
     T = np.union1d(t, et[tdto])
     Q = np.zeros((bridge.n_modes, T.size))
     for s in (0, 1):
@@ -232,9 +232,9 @@ def _modal_forcing(ds, bridge):
         order = np.argsort(ts, kind="stable")
         F = np.interp(T, ts[order], fs[order])
         # foot position: from its latest touch-down (slot 0 starts on the first stance foot)
-        tds = (kind == K.EV_TD) & (el == s)
+        tds = (kind == EventKind.TOUCH_DOWN) & (el == s)
         idx = np.searchsorted(et[tds], T, side="right") - 1
-        x_start = ex[kind == K.EV_START][0] if s == 0 else -1.0
+        x_start = ex[kind == EventKind.START][0] if s == 0 else -1.0
         xf = np.where(idx >= 0, ex[tds][np.maximum(idx, 0)], x_start)
         Q -= F * bridge.mode_shapes(xf)  # the deck receives -GRF at the foot
     return T, Q
@@ -247,7 +247,7 @@ def test_modal_response_is_the_exact_solution_for_the_foot_forces(paper_walker, 
     b = paper_bridge(n_modes)
     errs = {}
     for dt in (1e-3, 5e-4):
-        ds = simulation.simulate_walk(paper_walker, b, SolverSettings(dt=dt))
+        ds = simulation.simulate_walk(paper_walker, b, SolverSettings(dt=dt)).dataset
         T, Q = _modal_forcing(ds, b)
         Yk = ds.modal_displacement.values
         e = []
@@ -290,7 +290,7 @@ def _influence_line_response(ds, bridge, x):
 def test_stiff_deck_follows_the_static_influence_line(paper_walker, factor, dt, tol):
     """A slowly moving load on a stiff deck: the response is the static deflection."""
     b = SimplySupportedBeam(SPAN, EI * factor, MU, XI, n_modes=1)
-    ds = simulation.simulate_walk(paper_walker, b, SolverSettings(dt=dt))
+    ds = simulation.simulate_walk(paper_walker, b, SolverSettings(dt=dt)).dataset
     w_static = _influence_line_response(ds, b, SPAN / 2)
     w = ds.midspan_displacement.values
     assert np.max(np.abs(w_static)) > 0

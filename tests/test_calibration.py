@@ -5,15 +5,14 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from hsi_crowd import _kernel as K
 from hsi_crowd.calibration import (PAPER_WALKER_DIMENSIONLESS, calibrate, calibration_distance, check_population,
                                    gait_map, reach_table)
 from hsi_crowd.measured import young_2001_dlf
 from hsi_crowd.pedestrian import PAPER_WALKER
-from hsi_crowd.population import (MEASURED_FORCE_POPULATION, CalibratedPopulation, CalibratedSample, Normal,
-                                  ParameterError, Truncated)
+from hsi_crowd.population import MEASURED_FORCE_POPULATION, CalibratedPopulation, Normal, ParameterError, Truncated
 from hsi_crowd.simulation import simulate_walk
 from hsi_crowd.solver import SolverSettings
+from hsi_crowd.walkers import Walkers
 
 SOLVER = SolverSettings()
 
@@ -30,8 +29,8 @@ def test_gait_map_entry_is_the_single_walker():
     g = gait_map([66.5], [d["stiffness"]], [d["energy"]], [0.08])
     walk = simulate_walk(PAPER_WALKER, None, SOLVER, rigid_span=20.0)
     assert bool(g["stable"].values.ravel()[0])
-    assert float(g["dlf1"].values.ravel()[0]) == pytest.approx(walk.attrs["summary_dlf1"], rel=1e-9)
-    assert float(g["apex_height"].values.ravel()[0]) == pytest.approx(walk.attrs["summary_apex_height_m"], rel=1e-9)
+    assert float(g["dlf1"].values.ravel()[0]) == pytest.approx(walk.summary["dlf1"], rel=1e-9)
+    assert float(g["apex_height"].values.ravel()[0]) == pytest.approx(walk.summary["apex_height_m"], rel=1e-9)
     assert g["step_frequency"].attrs["units"] == "Hz" and g["stiffness"].attrs["units"] == "1"
 
 
@@ -67,15 +66,17 @@ def test_reachable_targets_are_reached(table):
     f, v, d = map(np.array, (f, v, d))
     ok = np.isfinite(f)
     n = int(ok.sum())
-    s = CalibratedSample(np.full(n, 75.0), f[ok], v[ok] / f[ok], d[ok], np.ones(n), np.full(n, 0.08))
-    c = calibrate(s, CalibratedPopulation(unreachable="nearest"), SOLVER)
+    s = Walkers(mass=np.full(n, 75.0), leg_length=np.ones(n), damping_ratio=np.full(n, 0.08),
+                target_frequency=f[ok], target_step_length=v[ok] / f[ok], target_dlf1=d[ok])
+    w = calibrate(s, CalibratedPopulation(unreachable="nearest"), SOLVER)
+    c = w.calibration
     # 90 %: a target next to a hole of the stable region can defeat the local model
     assert np.mean(c["distance"] <= 1.0) >= 0.9
     assert np.all(c["reachable"] == (c["distance"] <= 1.0))
     # the achieved values are the exact gaits' (their footfalls carry the same DLF1)
-    acc = c["accepted"]
-    np.testing.assert_allclose(c["footfalls"].dlf[:, 1], c["dlf1"][acc], rtol=1e-12)
-    np.testing.assert_allclose(c["footfalls"].step_frequency, c["frequency"][acc], rtol=1e-12)
+    acc = w.accepted
+    np.testing.assert_allclose(w.footfalls.dlf[:, 1], c["dlf1"][acc], rtol=1e-12)
+    np.testing.assert_allclose(w.footfalls.step_frequency, c["frequency"][acc], rtol=1e-12)
 
 
 def test_measured_force_population_goodness_of_fit():
@@ -87,8 +88,9 @@ def test_measured_force_population_goodness_of_fit():
     the tolerances are exactly those counted unreachable."""
     pop = MEASURED_FORCE_POPULATION
     s = pop.sample(np.random.default_rng(20261217), 300)
-    c = calibrate(s, pop, SOLVER)
-    assert c["accepted"].all()  # "nearest": every draw walks
+    w = calibrate(s, pop, SOLVER)
+    c = w.calibration
+    assert w.accepted.all()  # "nearest": every draw walks
     for name in ("frequency", "dlf1"):
         ks = stats.ks_2samp(c[name], c[f"target_{name}"]).statistic
         assert ks < 0.08, (name, ks)
@@ -104,9 +106,9 @@ def test_measured_force_population_goodness_of_fit():
 def test_reject_policy_rejects_exactly_the_unreachable():
     pop = CalibratedPopulation(unreachable="reject")
     s = pop.sample(np.random.default_rng(5), 60)
-    c = calibrate(s, pop, SOLVER)
-    np.testing.assert_array_equal(c["accepted"], c["reachable"])
-    assert len(c["footfalls"].t_td) == int(c["accepted"].sum())
+    w = calibrate(s, pop, SOLVER)
+    np.testing.assert_array_equal(w.accepted, w.calibration["reachable"])
+    assert len(w.footfalls.t_td) == int(w.accepted.sum())
 
 
 def test_an_unservable_population_is_refused_in_one_line():

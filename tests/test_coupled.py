@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import simulation
 from hsi_crowd.bridge import PAPER_BRIDGE, SimplySupportedBeam, TabulatedModes, paper_bridge
+from hsi_crowd.engine import EventKind
 from hsi_crowd.solver import SolverSettings
 
 SPAN = PAPER_BRIDGE["span"]
@@ -36,16 +36,17 @@ def _rel_change(a, b):
 # stiff deck -> rigid ground
 # ---------------------------------------------------------------------------
 def test_stiff_bridge_grf_tends_to_the_rigid_ground_one(paper_walker, paper_gait, rigid_walk):
-    g_rigid = rigid_walk.grf_total.values
+    rigid = rigid_walk.dataset
+    g_rigid = rigid.grf_total.values
     diffs = {}
     for factor in (1e2, 1e4):
         # one mode: at EI x 1e4 the first mode is 165 Hz, higher ones would need dt < 1e-4 s
         b = SimplySupportedBeam(SPAN, EI * factor, MU, 0.02, n_modes=1)
-        ds = simulation.simulate_walk(paper_walker, b, SolverSettings(), gait=paper_gait)
-        assert ds.attrs["summary_status"] == "crossed"
+        ds, summary = simulation.simulate_walk(paper_walker, b, SolverSettings(), gait=paper_gait)
+        assert summary["status"] == "crossed"
         g = ds.grf_total.values
         n = min(g.size, g_rigid.size)
-        np.testing.assert_allclose(ds.time.values[:n], rigid_walk.time.values[:n], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ds.time.values[:n], rigid.time.values[:n], rtol=0, atol=1e-12)
         diffs[factor] = np.nanmax(np.abs(g[:n] - g_rigid[:n])) / np.nanmax(g_rigid)
     # EI x 1e4: deck deflection ~2e-8 m; the GRF differs by 1.5e-5 of its peak (mostly a
     # 1.7 us drift of the step timing over the 36 s walk), bound 1e-4
@@ -58,16 +59,16 @@ def test_paper_bridge_grf_is_that_of_rigid_ground(base_walk, rigid_walk):
     """The paper (section 3.2): the GRF on the bridge is the same as on rigid ground."""
     def step_peaks(ds):
         kind, et, ex = ds.event_kind.values, ds.event_time.values, ds.event_x.values
-        td = kind == K.EV_TD
+        td = kind == EventKind.TOUCH_DOWN
         t, F = ds.time.values, ds.grf_total.values
         return np.array([np.nanmax(F[(t >= a) & (t < b)])
                          for a, b, x in zip(et[td][:-1], et[td][1:], ex[td][:-1]) if 0.0 <= x <= SPAN])
-    pb, pr = step_peaks(base_walk), step_peaks(rigid_walk)
+    pb, pr = step_peaks(base_walk.dataset), step_peaks(rigid_walk.dataset)
     assert pb.size == pr.size > 50
     # per-step peak GRF: mean within 0.5 % (measured 0.11 %), scatter below 1 % of the mean
     assert _rel_change(pb.mean(), pr.mean()) < 5e-3
     assert pb.std() < 0.01 * pb.mean()
-    sb, sr = simulation.walk_summary(base_walk), simulation.walk_summary(rigid_walk)
+    sb, sr = base_walk.summary, rigid_walk.summary
     assert _rel_change(sb["max_grf_n"], sr["max_grf_n"]) < 5e-3
     # the gait hardly changes: step frequency and length within 0.2 % (measured 0.08 %, 0.03 %)
     assert _rel_change(sb["step_frequency_hz"], sr["step_frequency_hz"]) < 2e-3
@@ -81,8 +82,7 @@ def test_paper_bridge_grf_is_that_of_rigid_ground(base_walk, rigid_walk):
 def test_peak_midspan_response_converges_as_dt_halves(paper_walker, paper_bridge3, integrator):
     peaks = []
     for dt in (2e-3, 1e-3, 5e-4, 2.5e-4):
-        s = simulation.walk_summary(simulation.simulate_walk(
-            paper_walker, paper_bridge3, SolverSettings(dt=dt, integrator=integrator)))
+        s = simulation.simulate_walk(paper_walker, paper_bridge3, SolverSettings(dt=dt, integrator=integrator)).summary
         peaks.append([s["peak_midspan_displacement_m"], s["peak_midspan_acceleration_m_s2"]])
     p = np.array(peaks)
     d = np.abs(np.diff(p, axis=0)) / p[-1]
@@ -96,7 +96,7 @@ def test_peak_midspan_response_converges_as_dt_halves(paper_walker, paper_bridge
 def test_midspan_history_converges_fourth_order_with_continuous_control(paper_walker, paper_bridge3):
     ws = []
     for dt in (2e-3, 1e-3, 5e-4):
-        ds = simulation.simulate_walk(paper_walker, paper_bridge3, SolverSettings(dt=dt, control="continuous"))
+        ds = simulation.simulate_walk(paper_walker, paper_bridge3, SolverSettings(dt=dt, control="continuous")).dataset
         ws.append(ds.midspan_displacement.values[::int(round(4e-3 / dt))])  # common 4 ms grid
     n = min(w.size for w in ws)
     peak = np.max(np.abs(ws[-1]))
@@ -107,8 +107,7 @@ def test_midspan_history_converges_fourth_order_with_continuous_control(paper_wa
 
 
 def test_modes_beyond_the_third_change_midspan_little(paper_walker, paper_gait):
-    s = {n: simulation.walk_summary(simulation.simulate_walk(paper_walker, paper_bridge(n), SolverSettings(),
-                                                             gait=paper_gait))
+    s = {n: simulation.simulate_walk(paper_walker, paper_bridge(n), SolverSettings(), gait=paper_gait).summary
          for n in (1, 3, 5, 7)}
     w = {n: s[n]["peak_midspan_displacement_m"] for n in s}
     a = {n: s[n]["peak_midspan_acceleration_m_s2"] for n in s}
@@ -122,13 +121,13 @@ def test_modes_beyond_the_third_change_midspan_little(paper_walker, paper_gait):
 
 
 def test_tabulated_modes_run_the_same_pipeline(paper_walker, paper_gait, base_walk, paper_bridge3):
-    ds = simulation.simulate_walk(paper_walker, TabulatedModes.from_beam(paper_bridge3), SolverSettings(),
-                                  gait=paper_gait)
+    ds, st = simulation.simulate_walk(paper_walker, TabulatedModes.from_beam(paper_bridge3), SolverSettings(),
+                                      gait=paper_gait)
     # the shapes are linear interpolants of 201 stations: ~3e-5 of mode 1, ~3e-4 of mode 3
-    w, w0 = ds.midspan_displacement.values, base_walk.midspan_displacement.values
+    w, w0 = ds.midspan_displacement.values, base_walk.dataset.midspan_displacement.values
     assert w.size == w0.size
     assert np.max(np.abs(w - w0)) < 2e-4 * np.max(np.abs(w0))
-    sb, st = simulation.walk_summary(base_walk), simulation.walk_summary(ds)
+    sb = base_walk.summary
     assert _rel_change(st["peak_midspan_displacement_m"], sb["peak_midspan_displacement_m"]) < 2e-4
     assert st["steps"] == sb["steps"] and st["status"] == "crossed"
 
@@ -150,8 +149,8 @@ def test_total_energy_balances(geyer_walker, control, mass_factor):
     om, xi, M = b.angular_frequencies, b.damping_ratios, b.modal_masses
     resid = []
     for dt in (2e-3, 1e-3):
-        ds = simulation.simulate_walk(geyer_walker, b, SolverSettings(dt=dt, control=control))
-        assert ds.attrs["summary_status"] == "crossed"
+        ds, summary = simulation.simulate_walk(geyer_walker, b, SolverSettings(dt=dt, control=control))
+        assert summary["status"] == "crossed"
         t = ds.time.values
         Y, V = ds.modal_displacement.values, ds.modal_velocity.values
         E_beam = 0.5 * (M * (V**2 + (om * Y) ** 2)).sum(axis=1)
@@ -184,22 +183,24 @@ def test_total_energy_balances(geyer_walker, control, mass_factor):
 # the paper's base case
 # ---------------------------------------------------------------------------
 def test_base_case_response_grows_towards_midspan(base_walk):
-    x = base_walk.com_x.values
-    w = np.abs(base_walk.midspan_displacement.values)
+    ds = base_walk.dataset
+    x = ds.com_x.values
+    w = np.abs(ds.midspan_displacement.values)
     first = np.nanmax(w[(x >= 0) & (x < SPAN / 6)])
     middle = np.nanmax(w[(x >= SPAN / 3) & (x < 2 * SPAN / 3)])
     last = np.nanmax(w[(x >= 5 * SPAN / 6) & (x <= SPAN)])
     # measured 1.9e-4, 4.0e-4, 2.0e-4 m
     assert middle > 1.5 * first and middle > 1.5 * last
     # the deck is pushed down under the walker: the largest excursion is downward
-    wd = base_walk.midspan_displacement.values
+    wd = ds.midspan_displacement.values
     assert -np.nanmin(wd) >= np.nanmax(wd)
 
 
 def test_base_case_control_force_is_about_the_same_every_step(base_walk):
-    kind, et, ex = base_walk.event_kind.values, base_walk.event_time.values, base_walk.event_x.values
-    td = kind == K.EV_TD
-    t, F = base_walk.time.values, base_walk.control_force.values
+    ds = base_walk.dataset
+    kind, et, ex = ds.event_kind.values, ds.event_time.values, ds.event_x.values
+    td = kind == EventKind.TOUCH_DOWN
+    t, F = ds.time.values, ds.control_force.values
     peaks = np.array([np.nanmax(F[(t >= a) & (t < b)]) for a, b, x in zip(et[td][:-1], et[td][1:], ex[td][:-1])
                       if 0.0 <= x <= SPAN])
     # per-step peak control force: scatter 0.8 % of the mean (bound 3 %), ~35 N
@@ -208,8 +209,7 @@ def test_base_case_control_force_is_about_the_same_every_step(base_walk):
 
 
 def test_summary_agrees_with_the_time_series(base_walk, paper_bridge3):
-    ds = base_walk
-    s = simulation.walk_summary(ds)
+    ds, s = base_walk
     # peaks over every grid point (record_every = 1): identical numbers
     assert s["peak_midspan_displacement_m"] == np.max(np.abs(ds.midspan_displacement.values))
     assert s["peak_midspan_acceleration_m_s2"] == np.max(np.abs(ds.midspan_acceleration.values))
@@ -225,8 +225,8 @@ def test_summary_agrees_with_the_time_series(base_walk, paper_bridge3):
                                rtol=0, atol=1e-13)
     # steps = touch-downs on the deck, their rate the step frequency
     kind, et, ex = ds.event_kind.values, ds.event_time.values, ds.event_x.values
-    tdd = (kind == K.EV_TD) & (ex >= 0) & (ex <= SPAN)
+    tdd = (kind == EventKind.TOUCH_DOWN) & (ex >= 0) & (ex <= SPAN)
     assert s["steps"] == tdd.sum()
     assert s["step_frequency_hz"] == pytest.approx((tdd.sum() - 1) / (et[tdd][-1] - et[tdd][0]), rel=1e-12)
     assert s["speed_m_s"] == pytest.approx(s["step_frequency_hz"] * s["step_length_m"], rel=1e-12)
-    assert s["status"] == "crossed" and kind[-1] == K.EV_DONE
+    assert s["status"] == "crossed" and kind[-1] == EventKind.LEFT_DECK

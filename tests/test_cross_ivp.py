@@ -18,10 +18,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import engine
 from hsi_crowd.bridge import PAPER_BRIDGE, paper_bridge
+from hsi_crowd.engine import EventKind
 from hsi_crowd.solver import SolverSettings
+from hsi_crowd.walkers import Walkers
 
 try:  # tests/ is not a package: pytest puts it on sys.path (rootdir "prepend")
     from reference_ivp import apex_start, simulate_reference
@@ -63,14 +64,18 @@ def references(request):
 
 
 def _kernel(w, init, where, solver, t_end):
-    wa = engine.WalkerArrays(*(np.array([float(v)]) for v in (
-        w.mass, w.k_leg, w.leg_length, w.c_leg, w.theta0, w.energy, 0.0, init["u"], init["z"], init["ud"])))
+    def a(v):
+        return np.array([float(v)])
+
+    wa = Walkers(mass=a(w.mass), k_leg=a(w.k_leg), leg_length=a(w.leg_length), damping_ratio=a(w.leg_damping_ratio),
+                 theta0=a(w.theta0), energy=a(w.energy), arrival=a(0.0), x0=a(init["u"]), apex_height=a(init["z"]),
+                 apex_speed=a(init["ud"]))
     b = paper_bridge(3) if where == "bridge" else None
     res = engine.run_walkers(wa, b, 42.0 if b is not None else 100.0, solver, record_every=1, record_walker=0,
                              event_capacity=200)
     n = int(round(t_end / solver.dt))
-    assert res.rec_t.size > n  # the record covers the window ...
-    assert res.PI[K.I_PHASE, 0] != K.PH_STUMBLED or res.PD[K.A_T_END, 0] > t_end  # ... walking throughout
+    assert res.records.time.size > n  # the record covers the window ...
+    assert not res.outcomes.stumbled[0] or res.outcomes.end_time[0] > t_end  # ... walking throughout
     return res, n
 
 
@@ -78,32 +83,33 @@ def _errors(res, n, ref, solver, grid, t_end):
     """Max differences on the comparison grid: dict of position, velocity, modal, force, events."""
     step = int(round(grid / solver.dt))
     k = np.arange(0, n + 1, step)
-    r = np.round(res.rec_t[k] / 1e-3).astype(int)  # index into the reference's 1 ms output
-    p = res.rec_p[k]
+    rec = res.records
+    r = np.round(rec.time[k] / 1e-3).astype(int)  # index into the reference's 1 ms output
+    p = {name: v[k] for name, v in rec.walker.items()}
     e = {
-        "pos": max(np.max(np.abs(p[:, K.RP_U] - ref["u"][r])), np.max(np.abs(p[:, K.RP_Z] - ref["z"][r]))),
-        "vel": max(np.max(np.abs(p[:, K.RP_UD] - ref["ud"][r])), np.max(np.abs(p[:, K.RP_ZD] - ref["zd"][r]))),
-        "grf": np.max(np.abs(p[:, K.RP_GRF0] + p[:, K.RP_GRF1] - ref["Fz"][r])),
-        "energy": np.max(np.abs(p[:, K.RP_E] - ref["E"][r])),
+        "pos": max(np.max(np.abs(p["com_x"] - ref["u"][r])), np.max(np.abs(p["com_z"] - ref["z"][r]))),
+        "vel": max(np.max(np.abs(p["com_vx"] - ref["ud"][r])), np.max(np.abs(p["com_vz"] - ref["zd"][r]))),
+        "grf": np.max(np.abs(p["grf"][:, 0] + p["grf"][:, 1] - ref["Fz"][r])),
+        "energy": np.max(np.abs(p["energy"] - ref["E"][r])),
     }
     nm = res.n_modes
     if nm:
-        yv = res.rec_yv[k]
-        e["modal"] = max(np.max(np.abs(yv[:, i] - ref["Y"][i][r])) / np.max(np.abs(ref["Y"][i])) for i in range(nm))
-        e["modal_vel"] = max(np.max(np.abs(yv[:, nm + i] - ref["Yd"][i][r])) / np.max(np.abs(ref["Yd"][i]))
+        y, yd = rec.modal_displacement[k], rec.modal_velocity[k]
+        e["modal"] = max(np.max(np.abs(y[:, i] - ref["Y"][i][r])) / np.max(np.abs(ref["Y"][i])) for i in range(nm))
+        e["modal_vel"] = max(np.max(np.abs(yd[:, i] - ref["Yd"][i][r])) / np.max(np.abs(ref["Yd"][i]))
                              for i in range(nm))
     else:
         e["modal"] = e["modal_vel"] = 0.0
     if solver.control == "continuous":
         # the kernel records the continuous control force at the grid state
-        e["ctrl"] = np.max(np.abs(p[:, K.RP_FC] - ref["F_ctrl"][r]))
+        e["ctrl"] = np.max(np.abs(p["control_force"] - ref["F_ctrl"][r]))
     else:
-        e["ctrl"] = np.max(np.abs(p[:, K.RP_FC]))
+        e["ctrl"] = np.max(np.abs(p["control_force"]))
     # touch-down / toe-off instants, in order, away from the end of the window
     ev = res.events
-    ke = [(int(q[K.E_KIND]), q[K.E_T]) for q in ev
-          if q[K.E_KIND] in (K.EV_TD, K.EV_TO) and q[K.E_T] < t_end - 0.01]
-    kr = [(K.EV_TD if kind == "TD" else K.EV_TO, tt) for kind, tt, _ in ref["events"]
+    ke = [(int(kind), tt) for kind, tt in zip(ev.kind, ev.time)
+          if kind in (EventKind.TOUCH_DOWN, EventKind.TOE_OFF) and tt < t_end - 0.01]
+    kr = [(EventKind.TOUCH_DOWN if kind == "TD" else EventKind.TOE_OFF, tt) for kind, tt, _ in ref["events"]
           if kind in ("TD", "TO") and tt < t_end - 0.01]
     assert [a for a, _ in ke] == [a for a, _ in kr], (ke, kr)
     assert len(ke) >= 3

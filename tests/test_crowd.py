@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from hsi_crowd import _kernel as K
 from hsi_crowd.arrivals import ExplicitArrivals, PoissonArrivals, UniformArrivals
 from hsi_crowd.bridge import SimplySupportedBeam, paper_bridge
 from hsi_crowd.crowd_sim import (STATUS_CROSSED, STATUS_REJECTED, STATUS_STUMBLED, crowd_statistics,
                                  draw_crowd, simulate_crowd)
-from hsi_crowd.engine import WalkerArrays, run_walkers
+from hsi_crowd.engine import run_walkers
 from hsi_crowd.pedestrian import Walker
 from hsi_crowd.population import (LITERATURE_POPULATION, PAPER_PEDESTRIAN_POPULATION, Fixed, Normal,
                                   Population, Truncated, Uniform)
-from hsi_crowd.simulation import simulate_walk, walk_summary
+from hsi_crowd.simulation import simulate_walk
 from hsi_crowd.solver import SolverSettings
+from hsi_crowd.walkers import Walkers
 
 SOLVER = SolverSettings(dt=1e-3)
 # the paper's walker with k from eq. 8, as the paper population draws it
@@ -37,10 +37,10 @@ def fixed_population(theta0_deg):
 
 def test_crowd_of_one_reproduces_the_single_walk_to_round_off():
     bridge = paper_bridge(3)
-    single = simulate_walk(EQ8_WALKER, bridge, SOLVER)
+    walk = simulate_walk(EQ8_WALKER, bridge, SOLVER)
+    single, s = walk.dataset, walk.summary
     crowd = simulate_crowd(bridge, PAPER_PEDESTRIAN_POPULATION, ExplicitArrivals([0.0]), 1.0, SOLVER,
                            seed=0, stations=(21.0,))
-    s = walk_summary(single)
     # same kernel call with the same arrays: identical up to round-off (1e-12 relative)
     assert crowd["peak_acceleration"].values[0] == pytest.approx(s["peak_midspan_acceleration_m_s2"], rel=1e-12)
     assert crowd["peak_displacement"].values[0] == pytest.approx(s["peak_midspan_displacement_m"], rel=1e-12)
@@ -67,20 +67,20 @@ def test_crowd_on_rigid_ground_equals_walkers_run_one_by_one():
     crowd = simulate_crowd(None, pop, None, 6.0, solver, draw=draw, rigid_span=20.0, time_series=False)
     assert draw.accepted.all()
     for j in range(draw.n):
-        one = WalkerArrays(*(np.array([v]) for v in (
-            draw.mass[j], draw.k_leg[j], draw.leg_length[j],
-            2 * draw.damping_ratio[j] * math.sqrt(draw.k_leg[j] * draw.mass[j]), draw.theta0[j], draw.energy[j],
-            draw.arrival[j], -solver.approach_steps * draw.step_length[j], draw.apex_height[j],
-            draw.apex_speed[j])))
-        r = run_walkers(one, None, 20.0, solver)
-        ntd = r.PD[K.A_NTD_DECK, 0]
-        f = (ntd - 1) / (r.PD[K.A_T_LAST, 0] - r.PD[K.A_T_FIRST, 0])
+        one = Walkers(**{name: np.array([v]) for name, v in (
+            ("mass", draw.mass[j]), ("k_leg", draw.k_leg[j]), ("leg_length", draw.leg_length[j]),
+            ("damping_ratio", draw.damping_ratio[j]), ("theta0", draw.theta0[j]), ("energy", draw.energy[j]),
+            ("arrival", draw.arrival[j]), ("x0", -solver.approach_steps * draw.step_length[j]),
+            ("apex_height", draw.apex_height[j]), ("apex_speed", draw.apex_speed[j]))})
+        o = run_walkers(one, None, 20.0, solver).outcomes
+        ntd = o.n_touchdowns_on_deck[0]
+        f = (ntd - 1) / (o.last_touchdown[0, 0] - o.first_touchdown[0, 0])
         # walkers on rigid ground do not interact; the only difference is that another
         # walker's event splits the common time step, which changes the RK4 truncation
         # error by O(dt^5) per split: 1e-9 relative is far below any physical effect
         assert crowd["step_frequency"].values[j] == pytest.approx(f, rel=1e-9)
-        assert crowd["control_work"].values[j] == pytest.approx(r.PD[K.A_W_CTRL, 0], rel=1e-7)
-        assert crowd["max_grf"].values[j] == pytest.approx(r.PD[K.A_GRF_MAX, 0], rel=1e-9)
+        assert crowd["control_work"].values[j] == pytest.approx(o.control_work[0], rel=1e-7)
+        assert crowd["max_grf"].values[j] == pytest.approx(o.max_grf[0], rel=1e-9)
 
 
 def test_superposition_on_a_bridge_too_heavy_to_interact():
@@ -91,9 +91,7 @@ def test_superposition_on_a_bridge_too_heavy_to_interact():
             for p, t in zip(pops, t_arr)]
     # the two together: a population that yields exactly these two walkers in arrival order
     draws = [draw_crowd(p, ExplicitArrivals([t]), 5.0, SOLVER, seed=0) for p, t in zip(pops, t_arr)]
-    from hsi_crowd.crowd_sim import CrowdDraw
-
-    both = CrowdDraw.concat(draws)
+    both = Walkers.concat(draws)
     two = simulate_crowd(bridge, pops[0], None, 5.0, SOLVER, draw=both, stations=(21.0,))
     n = min(two.sizes["time"], *(o.sizes["time"] for o in ones))
     summed = sum(np.pad(o["displacement"].values[:, 0], (0, max(0, n - o.sizes["time"])))[:n] for o in ones)
@@ -111,9 +109,7 @@ def test_interaction_is_not_superposition_on_the_real_bridge():
     bridge = paper_bridge(3)
     pops = [fixed_population(62.0), fixed_population(62.0)]
     draws = [draw_crowd(p, ExplicitArrivals([t]), 5.0, SOLVER, seed=0) for p, t in zip(pops, [0.0, 0.6])]
-    from hsi_crowd.crowd_sim import CrowdDraw
-
-    both = CrowdDraw.concat(draws)
+    both = Walkers.concat(draws)
     ones = [simulate_crowd(bridge, pops[0], None, 5.0, SOLVER, draw=d, stations=(21.0,)) for d in draws]
     two = simulate_crowd(bridge, pops[0], None, 5.0, SOLVER, draw=both, stations=(21.0,))
     n = min(two.sizes["time"], *(o.sizes["time"] for o in ones))

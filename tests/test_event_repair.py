@@ -9,12 +9,9 @@ global scheme, so the two can be compared on the same walkers.
 """
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import engine
 from hsi_crowd.solver import SolverSettings
 
@@ -30,8 +27,9 @@ def _crowd(walker_arrays, walker, n, spread):
 
 def _state(res):
     """Final walker states, deck state and peak responses on one scale (m, m/s; deck x1e4)."""
-    return np.concatenate([res.X.ravel(), res.Y * 1e4, res.V * 1e3, res.ST[K.ST_MAXA] * 10.0,
-                           res.ST[K.ST_MAXW] * 1e4])
+    return np.concatenate([res.outcomes.final_state.T.ravel(), res.modal_displacement * 1e4,
+                           res.modal_velocity * 1e3, res.stations["peak_acceleration"] * 10.0,
+                           res.stations["peak_displacement"] * 1e4])
 
 
 def test_repair_converges_to_the_global_schemes_answer(paper_walker, paper_bridge3, walker_arrays):
@@ -45,7 +43,7 @@ def test_repair_converges_to_the_global_schemes_answer(paper_walker, paper_bridg
         for rf in (GLOBAL, REPAIR):
             r = engine.run_walkers(wa, paper_bridge3, paper_bridge3.span, s, stations=(21.0,),
                                    repair_from=rf, n_steps=int(round(20.0 / dt)))
-            assert int(r.counters[K.C_ROOT_FAIL]) == 0
+            assert int(r.counters.root_failures) == 0
             out[dt, rf] = _state(r)
     d = [np.max(np.abs(out[dt, REPAIR] - out[dt, GLOBAL])) for dt in (1e-3, 5e-4, 2.5e-4)]
     own = np.max(np.abs(out[1e-3, GLOBAL] - out[5e-4, GLOBAL]))
@@ -64,14 +62,20 @@ def test_repair_on_rigid_ground_equals_each_walker_alone(paper_walker, walker_ar
     s = SolverSettings(dt=1e-3)
     wa = _crowd(walker_arrays, paper_walker, 6, 3.0)
     crowd = engine.run_walkers(wa, None, 20.0, s, repair_from=REPAIR)
-    for j in range(wa.mass.size):
-        one = engine.WalkerArrays(**{f.name: getattr(wa, f.name)[j:j + 1] for f in dataclasses.fields(wa)})
+    oc = crowd.outcomes
+    for j in range(wa.n):
+        one = wa.take([j])
         alone = engine.run_walkers(one, None, 20.0, s, repair_from=GLOBAL)
+        oa = alone.outcomes
         # the same RK4 substeps in the same order; only the rounding of separately
         # compiled code paths differs (fused multiply-adds): 1e-11 relative
-        np.testing.assert_allclose(crowd.X[:, j], alone.X[:, 0], rtol=1e-11, atol=1e-12)
-        for row in (K.A_NTD, K.A_T_LAST, K.A_W_CTRL, K.A_GRF_MAX, K.A_T_END):
-            assert crowd.PD[row, j] == pytest.approx(alone.PD[row, 0], rel=1e-11, abs=1e-12), row
+        np.testing.assert_allclose(oc.final_state[j], oa.final_state[0], rtol=1e-11, atol=1e-12)
+        for name, c, a in (("n_touchdowns", oc.n_touchdowns[j], oa.n_touchdowns[0]),
+                           ("last_touchdown_time", oc.last_touchdown[j, 0], oa.last_touchdown[0, 0]),
+                           ("control_work", oc.control_work[j], oa.control_work[0]),
+                           ("max_grf", oc.max_grf[j], oa.max_grf[0]),
+                           ("end_time", oc.end_time[j], oa.end_time[0])):
+            assert c == pytest.approx(a, rel=1e-11, abs=1e-12), name
 
 
 def test_repair_keeps_fourth_order_for_one_walker_on_the_bridge(paper_walker, paper_bridge3, walker_arrays):
@@ -84,8 +88,10 @@ def test_repair_keeps_fourth_order_for_one_walker_on_the_bridge(paper_walker, pa
         n = int(round(2.0 / dt))
         r = engine.run_walkers(wa, paper_bridge3, paper_bridge3.span, SolverSettings(dt=dt, control="continuous"),
                                record_every=n, record_walker=0, event_capacity=100, repair_from=REPAIR)
-        p, y = r.rec_p[1], r.rec_yv[1]
-        vals.append([p[K.RP_U], p[K.RP_Z], p[K.RP_UD], p[K.RP_ZD], y[0], y[r.n_modes]])
+        rec = r.records
+        p = rec.walker
+        vals.append([p["com_x"][1], p["com_z"][1], p["com_vx"][1], p["com_vz"][1], rec.modal_displacement[1, 0],
+                     rec.modal_velocity[1, 0]])
     e = np.sqrt(np.sum((np.diff(np.array(vals), axis=0) / scales) ** 2, axis=1))
     p = np.log2(e[:-1] / e[1:])
     # measured 4.27 and 4.07, as the global scheme (4.26 and 4.06): the walker integrated

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicHermiteSpline
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import gait
+from hsi_crowd.engine import EventKind, GaitPhase
 from hsi_crowd.pedestrian import Walker
 from hsi_crowd.solver import SolverSettings
 
@@ -118,12 +118,12 @@ def test_paper_and_continuous_laws_agree_as_dt_vanishes(paper_walker):
 # ---------------------------------------------------------------------------
 @pytest.mark.parametrize("which", ["rigid", "bridge"])
 def test_events_are_located_inside_the_step(which, base_walk, rigid_walk, paper_walker, paper_bridge3):
-    ds = rigid_walk if which == "rigid" else base_walk
+    ds = (rigid_walk if which == "rigid" else base_walk).dataset
     dt = ds.attrs["solver_dt_s"]
     t = ds.time.values
     kind = ds.event_kind.values
     et, ex, el = ds.event_time.values, ds.event_x.values, ds.event_leg.values
-    tdto = (kind == K.EV_TD) | (kind == K.EV_TO)
+    tdto = (kind == EventKind.TOUCH_DOWN) | (kind == EventKind.TOE_OFF)
     assert tdto.sum() > 100
     # not on the grid: snapping would put every event exactly on a multiple of dt
     frac = et[tdto] / dt
@@ -131,8 +131,8 @@ def test_events_are_located_inside_the_step(which, base_walk, rigid_walk, paper_
     # the grid point before an event still has the old phase, the one after the new one
     ph = ds.gait_phase.values
     lo = np.floor(et[tdto] / dt + 1e-9).astype(int)
-    before = np.where(kind[tdto] == K.EV_TD, K.PH_SINGLE, K.PH_DOUBLE)
-    after = np.where(kind[tdto] == K.EV_TD, K.PH_DOUBLE, K.PH_SINGLE)
+    before = np.where(kind[tdto] == EventKind.TOUCH_DOWN, GaitPhase.SINGLE_SUPPORT, GaitPhase.DOUBLE_SUPPORT)
+    after = np.where(kind[tdto] == EventKind.TOUCH_DOWN, GaitPhase.DOUBLE_SUPPORT, GaitPhase.SINGLE_SUPPORT)
     inside = lo + 1 < t.size
     np.testing.assert_array_equal(ph[lo[inside]], before[inside])
     np.testing.assert_array_equal(ph[lo[inside] + 1], after[inside])
@@ -155,13 +155,13 @@ def test_events_are_located_inside_the_step(which, base_walk, rigid_walk, paper_
         def w(tt, xx):
             return np.zeros(np.size(tt))
     l0, th = paper_walker.leg_length, paper_walker.theta0
-    td = (kind == K.EV_TD) & (et < t[ok][-1])
+    td = (kind == EventKind.TOUCH_DOWN) & (et < t[ok][-1])
     ttd = et[td]
     # touch-down: foot at u + l0 cos(theta0), swing tip on the (moving) deck
     np.testing.assert_allclose(ex[td], u(ttd) + l0 * math.cos(th), atol=1e-6)
     np.testing.assert_allclose(z(ttd) - l0 * math.sin(th), w(ttd, ex[td]), atol=1e-6)
     # toe-off: the trailing leg is back at rest length
-    to = (kind == K.EV_TO) & (et < t[ok][-1])
+    to = (kind == EventKind.TOE_OFF) & (et < t[ok][-1])
     tto = et[to]
     L = np.hypot(u(tto) - ex[to], z(tto) - w(tto, ex[to]))
     np.testing.assert_allclose(L, l0, atol=1e-6)
@@ -174,16 +174,16 @@ def test_leg_forces_are_continuous_at_touch_down_and_toe_off(base_walk):
     Extrapolating the leg's force linearly from the two grid points on its contact side
     to the event instant gives ~0.01 N; a constant damper would jump by c |L'| ~ 80 N.
     """
-    ds = base_walk
+    ds = base_walk.dataset
     dt = ds.attrs["solver_dt_s"]
     g = ds.grf.values
     kind, et, el = ds.event_kind.values, ds.event_time.values, ds.event_leg.values
     n = ds.time.size
-    worst = {K.EV_TD: 0.0, K.EV_TO: 0.0}
-    first = {K.EV_TD: 0.0, K.EV_TO: 0.0}
-    for e in np.nonzero((kind == K.EV_TD) | (kind == K.EV_TO))[0]:
-        s, te = el[e], et[e]
-        if kind[e] == K.EV_TD:
+    worst = {EventKind.TOUCH_DOWN: 0.0, EventKind.TOE_OFF: 0.0}
+    first = {EventKind.TOUCH_DOWN: 0.0, EventKind.TOE_OFF: 0.0}
+    for e in np.nonzero((kind == EventKind.TOUCH_DOWN) | (kind == EventKind.TOE_OFF))[0]:
+        s, te, ke = el[e], et[e], EventKind(int(kind[e]))
+        if ke == EventKind.TOUCH_DOWN:
             a = int(np.ceil(te / dt))
             b = a + 1
         else:
@@ -192,8 +192,8 @@ def test_leg_forces_are_continuous_at_touch_down_and_toe_off(base_walk):
         if max(a, b) >= n:
             continue
         f0 = g[a, s] + (g[b, s] - g[a, s]) * (te - a * dt) / ((b - a) * dt)
-        worst[kind[e]] = max(worst[kind[e]], abs(f0))
-        first[kind[e]] = max(first[kind[e]], abs(g[a, s]))
-    assert worst[K.EV_TD] < 0.1 and worst[K.EV_TO] < 0.1, worst
+        worst[ke] = max(worst[ke], abs(f0))
+        first[ke] = max(first[ke], abs(g[a, s]))
+    assert worst[EventKind.TOUCH_DOWN] < 0.1 and worst[EventKind.TOE_OFF] < 0.1, worst
     # the samples next to the events are not trivially zero (the force does rise)
-    assert first[K.EV_TD] > 1.0 and first[K.EV_TO] > 1.0, first
+    assert first[EventKind.TOUCH_DOWN] > 1.0 and first[EventKind.TOE_OFF] > 1.0, first

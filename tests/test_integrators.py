@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import engine, gait
 from hsi_crowd.solver import SolverSettings
 
@@ -37,11 +36,13 @@ def _state_at(walker, z0, x0, bridge, solver, walker_arrays):
     n = int(round(T_END / solver.dt))
     res = engine.run_walkers(wa, bridge, 42.0 if bridge is not None else 100.0, solver, record_every=n,
                              record_walker=0, event_capacity=100)
-    assert res.rec_t[1] == pytest.approx(T_END, abs=1e-12)
-    p = res.rec_p[1]
-    y = res.rec_yv[1] if bridge is not None else np.zeros(3)
+    rec = res.records
+    assert rec.time[1] == pytest.approx(T_END, abs=1e-12)
+    p = rec.walker
     nm = res.n_modes
-    return np.array([p[K.RP_U], p[K.RP_Z], p[K.RP_UD], p[K.RP_ZD], y[0], y[nm] if nm else 0.0])
+    y1 = rec.modal_displacement[1, 0] if nm else 0.0
+    v1 = rec.modal_velocity[1, 0] if nm else 0.0
+    return np.array([p["com_x"][1], p["com_z"][1], p["com_vx"][1], p["com_vz"][1], y1, v1])
 
 
 def _orders(values, scales=None):

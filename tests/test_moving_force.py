@@ -7,6 +7,7 @@ import pytest
 import xarray as xr
 
 from hsi_crowd.bridge import paper_bridge
+from hsi_crowd.engine import EventKind
 from hsi_crowd.moving_force import (LITERATURE_ALPHAS, HarmonicLoad, closed_form_moving_harmonic,
                                     footfall_moving_load, harmonic_load_from_walk, harmonic_moving_load,
                                     modal_response, moving_force_response)
@@ -115,8 +116,9 @@ def _fake_rigid_walk(alphas, phases, f_s=1.8, n_steps=40, t0=0.37):
     for n, (a, p) in enumerate(zip(alphas, phases), start=1):
         g += WEIGHT * a * np.sin(2 * np.pi * n * f_s * t - p)
     td = t0 + np.arange(n_steps) / f_s
+    kind = np.full(n_steps, EventKind.TOUCH_DOWN, np.int8)
     ds = xr.Dataset({"grf_total": ("time", g), "com_x": ("time", SPEED * t),
-                     "event_time": ("event", td), "event_kind": ("event", np.zeros(n_steps, np.int8)),
+                     "event_time": ("event", td), "event_kind": ("event", kind),
                      "event_x": ("event", SPEED * td)}, coords={"time": t})
     ds.attrs.update(walker_mass_kg=80.0, gravity_m_s2=9.81, bridge_span_m=100.0, bridge_type="rigid")
     return ds
@@ -140,7 +142,7 @@ def test_rigid_walk_loads():
     from hsi_crowd.simulation import simulate_walk
 
     b = paper_bridge(3)
-    rigid = simulate_walk(PAPER_WALKER, None, rigid_span=b.span)
+    rigid = simulate_walk(PAPER_WALKER, None, rigid_span=b.span).dataset
     load = harmonic_load_from_walk(rigid)
     # over whole steps of a periodic gait the mean vertical GRF is the body weight
     assert load.source.startswith("rigid-ground GRF, mean 784.8")
@@ -155,7 +157,7 @@ def test_rigid_walk_loads():
         ff.attrs["peak_midspan_acceleration_m_s2"], rel=0.05)
     assert hm.attrs["peak_midspan_displacement_m"] == pytest.approx(ff.attrs["peak_midspan_displacement_m"], rel=0.05)
     with pytest.raises(ValueError, match="rigid"):
-        footfall_moving_load(simulate_walk(PAPER_WALKER, b), b)
+        footfall_moving_load(simulate_walk(PAPER_WALKER, b).dataset, b)
 
 
 def test_harmonic_load_validation_and_literature_values():

@@ -1,4 +1,4 @@
-"""Paired force models (hsi_crowd.paired, hsi_crowd._deck_kernel): the compiled moving loads
+"""Paired force models (hsi_crowd.paired; the deck-alone loads of hsi_crowd.engine): the compiled moving loads
 against independent constructions, the walkers' force harmonics, the heavy-deck limit, and
 the separation of the paired draws from the HSI ones."""
 import math
@@ -6,12 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from hsi_crowd import _deck_kernel as DKL
-from hsi_crowd import _kernel as K
+from hsi_crowd import engine
 from hsi_crowd.arrivals import ExplicitArrivals, PoissonArrivals
 from hsi_crowd.bridge import SimplySupportedBeam, TabulatedModes, paper_bridge
 from hsi_crowd.crowd_sim import crowd_footfalls, draw_crowd, simulate_crowd, simulate_crowd_statistics
-from hsi_crowd.engine import WalkerArrays
 from hsi_crowd.moving_force import HarmonicLoad, harmonic_load_from_walk, harmonic_moving_load, modal_response
 from hsi_crowd.paired import (FOOTFALL_TD, NO_PAIRED_MODELS, PairedModels, footfalls_exact, harmonic_amplitudes,
                               paired_seed, paired_statistics)
@@ -19,6 +17,7 @@ from hsi_crowd.pedestrian import PAPER_WALKER
 from hsi_crowd.population import LITERATURE_POPULATION, PAPER_PEDESTRIAN_POPULATION
 from hsi_crowd.simulation import simulate_walk
 from hsi_crowd.solver import SolverSettings
+from hsi_crowd.walkers import Walkers
 
 SOLVER = SolverSettings()
 DT = SOLVER.dt
@@ -34,17 +33,18 @@ def paper_gait():
 def paper_footfall(paper_gait):
     w = PAPER_WALKER
     a = lambda v: np.array([float(v)])  # noqa: E731
-    return footfalls_exact(a(w.mass), a(w.k_leg), a(w.leg_length), a(w.c_leg), a(w.theta0), a(w.energy),
-                           a(paper_gait.apex_height), a(paper_gait.step_time), SOLVER)
+    return footfalls_exact(Walkers(mass=a(w.mass), k_leg=a(w.k_leg), leg_length=a(w.leg_length),
+                                   damping_ratio=a(w.leg_damping_ratio), theta0=a(w.theta0), energy=a(w.energy),
+                                   apex_height=a(paper_gait.apex_height), step_time=a(paper_gait.step_time)), SOLVER)
 
 
 def _one_walker(gait, arrival=0.7):
     w = PAPER_WALKER
     a = lambda v: np.array([float(v)])  # noqa: E731
-    return WalkerArrays(mass=a(w.mass), k_leg=a(w.k_leg), leg_length=a(w.leg_length), c_leg=a(w.c_leg),
-                        theta0=a(w.theta0), energy=a(w.energy), arrival=a(arrival),
-                        x0=a(-SOLVER.approach_steps * gait.step_length), z0=a(gait.apex_height),
-                        ud0=a(gait.apex_speed))
+    return Walkers(mass=a(w.mass), k_leg=a(w.k_leg), leg_length=a(w.leg_length),
+                   damping_ratio=a(w.leg_damping_ratio), theta0=a(w.theta0), energy=a(w.energy), arrival=a(arrival),
+                   x0=a(-SOLVER.approach_steps * gait.step_length), apex_height=a(gait.apex_height),
+                   apex_speed=a(gait.apex_speed))
 
 
 def _stats_of(bridge, t, q, stations):
@@ -65,7 +65,7 @@ def test_footfall_harmonics_match_a_fit_over_sixty_steps(paper_footfall):
     an independent route). The walk still carries its start transient (a slowly decaying
     left-right alternation of ~0.6 % in DLF1), which the fit averages: 1e-3 relative."""
     walk = simulate_walk(PAPER_WALKER, None, SOLVER, rigid_span=42.0)
-    fit = harmonic_load_from_walk(walk)
+    fit = harmonic_load_from_walk(walk.dataset)
     ff = paper_footfall
     assert ff.valid.all()
     for h in range(3):
@@ -89,13 +89,13 @@ def test_footfall_starts_and_ends_at_zero_and_its_impulse_is_the_step_weight(pap
     assert abs(F[n_c]) < 0.02 * F.max()  # the trailing leg leaves at rest length with no damping
     # a periodic gait puts one footfall per step: its impulse is the weight times the step time
     impulse = np.trapezoid(F, dx=DT)
-    assert impulse == pytest.approx(PAPER_WALKER.mass * K.G * ff.step_time[0], rel=1e-3)
+    assert impulse == pytest.approx(PAPER_WALKER.mass * engine.G * ff.step_time[0], rel=1e-3)
 
 
 def test_dlf_in_walk_json(paper_footfall):
-    ds = simulate_walk(PAPER_WALKER, paper_bridge(3), SOLVER)
-    assert ds.attrs["summary_dlf1"] == pytest.approx(paper_footfall.dlf[0, 1], rel=1e-12)
-    assert 0.4 < ds.attrs["summary_dlf1"] < 0.7  # the spring-mass walker pushes harder than measured people
+    s = simulate_walk(PAPER_WALKER, paper_bridge(3), SOLVER).summary
+    assert s["dlf1"] == pytest.approx(paper_footfall.dlf[0, 1], rel=1e-12)
+    assert 0.4 < s["dlf1"] < 0.7  # the spring-mass walker pushes harder than measured people
 
 
 def test_footfall_table_interpolates_the_exact_footfalls():
@@ -105,16 +105,14 @@ def test_footfall_table_interpolates_the_exact_footfalls():
     d = draw_crowd(LITERATURE_POPULATION, PoissonArrivals.from_density(0.5, 2.0, 1.3), 20.0, SOLVER, seed=4)
     a = d.accepted
     ft = crowd_footfalls(d, LITERATURE_POPULATION, SOLVER)
-    c = 2 * d.damping_ratio[a] * np.sqrt(d.k_leg[a] * d.mass[a])
-    fe = footfalls_exact(d.mass[a], d.k_leg[a], d.leg_length[a], c, d.theta0[a], d.energy[a], d.apex_height[a],
-                         d.step_time[a], SOLVER)
+    fe = footfalls_exact(d.accepted_walkers(), SOLVER)
     ok = fe.valid
     assert ok.sum() >= 10 and np.array_equal(ft.valid, ok)
     np.testing.assert_allclose(ft.dlf[ok, 1], fe.dlf[ok, 1], rtol=1e-3)
     np.testing.assert_allclose(ft.step_time[ok], fe.step_time[ok], rtol=1e-4)
     np.testing.assert_allclose(ft.t_td[ok], fe.t_td[ok], atol=1e-5)
     n = min(ft.force.shape[1], fe.force.shape[1])
-    err = np.abs(ft.force[ok, :n] - fe.force[ok, :n]).max(axis=1) / (d.mass[a][ok] * K.G)
+    err = np.abs(ft.force[ok, :n] - fe.force[ok, :n]).max(axis=1) / (d.mass[a][ok] * engine.G)
     assert err.max() < 0.01
 
 
@@ -128,10 +126,10 @@ def test_harmonic_loads_match_numpy_moving_harmonic_load():
     alphas, phases = harmonic_amplitudes("setra", f)
     T_on, T_off = t0 - x0 / v, t0 + (b.span - x0) / v
     ns = int(T_off / DT) + 400
-    P = np.zeros((1, DKL.NH))
-    P[0] = [W, f, psi, t0, T_on, T_off, x0, v]
+    _, _, _, kind, tab, _ = b.kernel_arrays()  # analytic sines
     q = np.zeros((3, ns))
-    DKL.harmonic_loads(q, DT, P, alphas, phases, 0, np.zeros((3, 2)), b.span)
+    engine.harmonic_modal_loads(q, DT, weight=[W], frequency=[f], phase=[psi], t0=[t0], t_on=[T_on], t_off=[T_off],
+                                x0=[x0], speed=[v], alphas=alphas, phases=phases, deck=(kind, tab), span=b.span)
     t = np.arange(ns) * DT
     # the same load: theta = 2 pi f (t - t0) + psi, so sin(h theta - phi_h) = sin(2 pi h f t - phi_h')
     ph = [(h + 1) * (2 * np.pi * f * t0 - psi) + phases[h] for h in range(3)]
@@ -152,13 +150,13 @@ def test_harmonic_loads_on_tabulated_sine_modes_match_the_analytic_shapes():
     x = np.linspace(0.0, b.span, 4001)
     tb = TabulatedModes(b.span, tuple(b.frequencies), tuple(b.modal_masses), tuple(b.damping_ratios),
                         tuple(x), tuple(map(tuple, b.mode_shapes(x))), width=2.0)
-    _, _, _, kind, tab, _ = tb.kernel_arrays()
-    P = np.array([[700.0, 1.9, 0.2, 0.0, 2.0, 2.0 + b.span / 1.3, -2.6, 1.3]])
+    load = dict(weight=[700.0], frequency=[1.9], phase=[0.2], t0=[0.0], t_on=[2.0], t_off=[2.0 + b.span / 1.3],
+                x0=[-2.6], speed=[1.3])
     al, ph = harmonic_amplitudes("setra", 1.9)
-    ns = int(P[0, DKL.H_TOFF] / DT) + 10
+    ns = int(load["t_off"][0] / DT) + 10
     qs, qt = np.zeros((2, ns)), np.zeros((2, ns))
-    DKL.harmonic_loads(qs, DT, P, al, ph, 0, np.zeros((2, 2)), b.span)
-    DKL.harmonic_loads(qt, DT, P, al, ph, int(kind), np.ascontiguousarray(tab), b.span)
+    engine.harmonic_modal_loads(qs, DT, **load, alphas=al, phases=ph, deck=b.kernel_arrays()[3:5], span=b.span)
+    engine.harmonic_modal_loads(qt, DT, **load, alphas=al, phases=ph, deck=tb.kernel_arrays()[3:5], span=b.span)
     assert np.abs(qs - qt).max() < 1e-5 * np.abs(qs).max()
 
 
@@ -199,17 +197,16 @@ def test_modal_statistics_running_rms_and_short_runs():
     rng = np.random.default_rng(0)
     for ns in (5000, 600):
         q = rng.normal(size=(2, ns)) * 100.0
-        ST = np.zeros((DKL.NST, 1))
-        rec = np.zeros((ns, 2))
         phi = np.ascontiguousarray(b.mode_shapes(np.array([10.0])).T)
-        nring = DKL.modal_statistics(q, DT, b.angular_frequencies, b.damping_ratios, b.modal_masses, phi, 1000, ST,
-                                     rec)
+        st, rec = engine.deck_response(q, DT, b.angular_frequencies, b.damping_ratios, b.modal_masses, phi, 1000,
+                                       time_series=True)
+        assert rec.shape == (ns, 2)
         a = rec[:, 1]
         if ns >= 1000:
             run = np.sqrt(np.convolve(a ** 2, np.ones(1000), "valid") / 1000)
-            assert ST[DKL.ST_MAXRMS, 0] == pytest.approx(run.max(), rel=1e-10)
-        else:
-            assert nring == ns and ST[DKL.ST_RINGSUM, 0] == pytest.approx(np.sum(a ** 2), rel=1e-10)
+            assert st["max_1s_rms_acceleration"][0] == pytest.approx(run.max(), rel=1e-10)
+        else:  # the RMS over all ns samples there are: ns times its square is their sum of squares
+            assert ns * st["max_1s_rms_acceleration"][0] ** 2 == pytest.approx(np.sum(a ** 2), rel=1e-10)
         Y, _, A = modal_response(b, np.arange(ns) * DT, q.T)
         np.testing.assert_allclose(a, A @ phi[0], rtol=0, atol=1e-10 * np.abs(a).max())
 

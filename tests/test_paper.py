@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from hsi_crowd.bridge import paper_bridge
+from hsi_crowd.engine import EventKind
 from hsi_crowd.paper import (COMPARISON_COLUMNS, QUICK_GRID, SWEEP_COLUMNS, PaperSettings, findings,
                              grf_step_difference, peak_comparison, run_case, run_sweep, step_table)
 from hsi_crowd.pedestrian import PAPER_WALKER, Walker
@@ -56,9 +57,9 @@ def test_amplitude_spectrum_reads_a_sinusoid():
 @pytest.mark.parametrize("variable,n_harmonics", [("midspan_displacement", 4), ("midspan_acceleration", 5)])
 @pytest.mark.parametrize("case", ["base", "resonant"])
 def test_spectral_peaks_at_step_frequency_multiples(case, variable, n_harmonics, request):
-    walk = request.getfixturevalue(case).hsi
-    spec = walk_spectrum(walk, variable)
-    hp = harmonic_peaks(spec, walk.attrs["summary_step_frequency_hz"], n_harmonics)
+    result = request.getfixturevalue(case)
+    spec = walk_spectrum(result.hsi, variable)
+    hp = harmonic_peaks(spec, result.hsi_summary["step_frequency_hz"], n_harmonics)
     # each harmonic's peak within one frequency resolution 1/T (0.03 Hz) of n f_s ...
     assert np.all(np.abs(hp["offset_resolutions"]) <= 1.0), hp
     # ... and standing out: at least 100 times the median of its +-0.25 f_s band
@@ -111,9 +112,9 @@ def test_moving_force_agrees_at_base_case_parts_at_resonance(base, resonant):
 
 
 def test_uncontrolled_walker_stumbles():
-    ds = simulate_walk(PAPER_WALKER, BRIDGE, SolverSettings(control="none"))
-    assert ds.attrs["summary_status"] == "stumbled"
-    assert int((ds["event_kind"].values == 0).sum()) < 10
+    ds, summary = simulate_walk(PAPER_WALKER, BRIDGE, SolverSettings(control="none"))
+    assert summary["status"] == "stumbled"
+    assert int((ds["event_kind"].values == EventKind.TOUCH_DOWN).sum()) < 10
 
 
 # --- the sweep --------------------------------------------------------------------------

@@ -131,12 +131,12 @@ def test_bad_distributions_raise_naming_parameter(make, param):
 def test_paper_population_is_the_paper_walker():
     s = PAPER_PEDESTRIAN_POPULATION.sample(0, 4)
     assert len(s) == 4
-    np.testing.assert_array_equal(s.mass_kg, 80.0)
-    np.testing.assert_allclose(s.theta0_rad, math.radians(66.5), rtol=1e-15)
-    np.testing.assert_array_equal(s.energy_j, 820.0)
-    np.testing.assert_array_equal(s.leg_length_m, 1.0)
+    np.testing.assert_array_equal(s.mass, 80.0)
+    np.testing.assert_allclose(s.theta0, math.radians(66.5), rtol=1e-15)
+    np.testing.assert_array_equal(s.energy, 820.0)
+    np.testing.assert_array_equal(s.leg_length, 1.0)
     np.testing.assert_array_equal(s.damping_ratio, 0.08)
-    assert np.all(np.isnan(s.target_frequency_hz)) and np.all(np.isnan(s.k_leg_n_per_m))
+    assert np.all(np.isnan(s.target_frequency)) and np.all(np.isnan(s.k_leg))
     np.testing.assert_array_equal(s.k_leg_factor, 1.0)
     # paper section 3: k_leg = 19.29 kN/m (eq. 8 at 66.5 deg), quoted to 4 digits
     np.testing.assert_allclose(s.resolve_k_leg(), 19.29e3, atol=5.0)
@@ -149,11 +149,11 @@ def test_literature_population():
     assert pop.mass == LogNormal(mu=4.28, sigma=0.21)
     assert pop.pacing_frequency_hz == Truncated(Normal(1.87, 0.186), 1.4, 2.4)
     s = pop.sample(11, N)
-    assert np.all(np.isnan(s.theta0_rad)) and s.frequency_targeted.all()
-    assert s.target_frequency_hz.min() >= 1.4 and s.target_frequency_hz.max() <= 2.4
-    assert stats.kstest(s.mass_kg, pop.mass.cdf).pvalue > ALPHA
-    assert abs(s.mass_kg.mean() - 73.85) < 4 * _se_mean(15.68)  # 4 standard errors
-    np.testing.assert_allclose(s.energy_j, 10.25 * s.mass_kg, rtol=1e-15)  # E0 = e m exactly
+    assert np.all(np.isnan(s.theta0)) and s.frequency_targeted.all()
+    assert s.target_frequency.min() >= 1.4 and s.target_frequency.max() <= 2.4
+    assert stats.kstest(s.mass, pop.mass.cdf).pvalue > ALPHA
+    assert abs(s.mass.mean() - 73.85) < 4 * _se_mean(15.68)  # 4 standard errors
+    np.testing.assert_allclose(s.energy, 10.25 * s.mass, rtol=1e-15)  # E0 = e m exactly
     np.testing.assert_array_equal(s.k_leg_factor, 1.0)
 
 
@@ -178,8 +178,8 @@ def test_explicit_leg_stiffness():
     pop = Population(mass=Fixed(80.0), theta0_deg=Fixed(69.0),
                      k_leg=Truncated(Normal(14e3, 500.0), 10e3, 18e3))
     s = pop.sample(1, 100)
-    assert np.all(np.isnan(s.k_leg_factor)) and np.all((s.k_leg_n_per_m >= 10e3) & (s.k_leg_n_per_m <= 18e3))
-    np.testing.assert_array_equal(s.resolve_k_leg(), s.k_leg_n_per_m)
+    assert np.all(np.isnan(s.k_leg_factor)) and np.all((s.k_leg >= 10e3) & (s.k_leg <= 18e3))
+    np.testing.assert_array_equal(s.resolve_k_leg(), s.k_leg)
 
 
 def test_mass_leg_length_copula():
@@ -189,41 +189,41 @@ def test_mass_leg_length_copula():
     s = pop.sample(2, N)
     # Gaussian copula: Spearman rho_s = 6/pi asin(rho/2) for any continuous marginals; its
     # standard error at n = 5000 is about 0.01, so a 0.04 band is 4 standard errors
-    rs = stats.spearmanr(s.mass_kg, s.leg_length_m).statistic
+    rs = stats.spearmanr(s.mass, s.leg_length).statistic
     assert rs == pytest.approx(6 / math.pi * math.asin(rho / 2), abs=0.04)
     # and the marginals are untouched by the coupling
-    assert stats.kstest(s.leg_length_m, pop.leg_length.cdf).pvalue > ALPHA
-    assert stats.kstest(s.mass_kg, pop.mass.cdf).pvalue > ALPHA
+    assert stats.kstest(s.leg_length, pop.leg_length.cdf).pvalue > ALPHA
+    assert stats.kstest(s.mass, pop.mass.cdf).pvalue > ALPHA
 
 
 def test_zero_correlation_and_independent_streams():
     a = Population(mass=LogNormal(mu=4.28, sigma=0.21), theta0_deg=Uniform(62.0, 70.0),
                    leg_length=Uniform(0.9, 1.1)).sample(4, N)
-    assert abs(stats.spearmanr(a.mass_kg, a.leg_length_m).statistic) < 0.04  # 4 standard errors of 0
+    assert abs(stats.spearmanr(a.mass, a.leg_length).statistic) < 0.04  # 4 standard errors of 0
     # every parameter consumes n uniforms whatever its distribution: changing the mass
     # distribution leaves the other parameters' draws unchanged
     b = Population(mass=Fixed(75.0), theta0_deg=Uniform(62.0, 70.0), leg_length=Uniform(0.9, 1.1)).sample(4, N)
-    np.testing.assert_array_equal(a.theta0_rad, b.theta0_rad)
-    np.testing.assert_array_equal(a.leg_length_m, b.leg_length_m)
+    np.testing.assert_array_equal(a.theta0, b.theta0)
+    np.testing.assert_array_equal(a.leg_length, b.leg_length)
 
 
 def test_seeds_reproduce():
     pop = LITERATURE_POPULATION
     a, b, c = pop.sample(42, 50), pop.sample(np.random.SeedSequence(42), 50), pop.sample(43, 50)
-    np.testing.assert_array_equal(a.mass_kg, b.mass_kg)
-    np.testing.assert_array_equal(a.target_frequency_hz, b.target_frequency_hz)
-    assert not np.array_equal(a.mass_kg, c.mass_kg)
+    np.testing.assert_array_equal(a.mass, b.mass)
+    np.testing.assert_array_equal(a.target_frequency, b.target_frequency)
+    assert not np.array_equal(a.mass, c.mass)
     g = np.random.default_rng(42)
     assert as_generator(g) is g
-    np.testing.assert_array_equal(pop.sample(np.random.default_rng(42), 50).mass_kg, a.mass_kg)
+    np.testing.assert_array_equal(pop.sample(np.random.default_rng(42), 50).mass, a.mass)
     with pytest.raises(TypeError):
         as_generator(4.2)
 
 
 def test_sample_arrays_are_read_only_float64():
     s = LITERATURE_POPULATION.sample(0, 3)
-    for name in ("mass_kg", "theta0_rad", "target_frequency_hz", "k_leg_n_per_m", "k_leg_factor",
-                 "energy_j", "leg_length_m", "damping_ratio"):
+    for name in ("mass", "theta0", "target_frequency", "k_leg", "k_leg_factor",
+                 "energy", "leg_length", "damping_ratio"):
         a = getattr(s, name)
         assert a.dtype == np.float64 and a.shape == (3,) and not a.flags.writeable
     assert len(LITERATURE_POPULATION.sample(0, 0)) == 0

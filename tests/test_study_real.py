@@ -119,14 +119,18 @@ def test_kernels_from_the_cache_give_the_freshly_compiled_results(tmp_path):
     the last digits after a refactor, which would break the serial = Dask guarantee.)"""
     import os
 
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
     files = []
     for tag in ("compiled", "cached"):
+        # one Numba cache, but each process its own table cache: the second builds its gait
+        # tables with the cached kernels (find_gaits differed once where the runs did not)
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"),
+                   HSI_CROWD_CACHE_DIR=str(tmp_path / f"tables-{tag}"))
         f = tmp_path / f"{tag}.npz"
         r = subprocess.run([sys.executable, "-c", _RERUN, str(f)], env=env, capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         files.append(np.load(f))
     assert any((tmp_path / "numba-cache").rglob("*.nbi")), "nothing was cached"
+    assert any((tmp_path / "tables-cached").glob("gait_*.npz")), "the second process built no gait table"
     a, b = files
     assert sorted(a.files) == sorted(b.files)
     for k in a.files:

@@ -18,8 +18,8 @@ import math
 import numpy as np
 import pytest
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import engine, gait, simulation
+from hsi_crowd.engine import EventKind, GaitPhase, StumbleReason
 from hsi_crowd.pedestrian import leg_stiffness_eq8
 from hsi_crowd.solver import SolverSettings
 
@@ -59,10 +59,11 @@ def test_undamped_energy_conserved_over_20_s(geyer_walker, walker_arrays, integr
     for dt in (2e-3, 1e-3, 5e-4):
         res = _run_rigid(geyer_walker, GEYER_APEX, SolverSettings(dt=dt, integrator=integrator, control="none"),
                          walker_arrays)
-        assert res.PI[K.I_PHASE, 0] == K.PH_DONE  # walked the 30 m (26 s) without stumbling
-        sel = res.rec_t <= 20.0
-        E = res.rec_p[sel, K.RP_E]
-        assert np.all(np.isfinite(E)) and res.rec_t[sel][-1] == pytest.approx(20.0)
+        assert res.outcomes.crossed[0]  # walked the 30 m (26 s) without stumbling
+        rec = res.records
+        sel = rec.time <= 20.0
+        E = rec.walker["energy"][sel]
+        assert np.all(np.isfinite(E)) and rec.time[sel][-1] == pytest.approx(20.0)
         errs.append(np.max(np.abs(E - geyer_walker.energy)) / geyer_walker.energy)
     assert errs[1] < bound_1ms, errs
     assert errs[0] / errs[1] > min_ratio and errs[1] / errs[2] > min_ratio, errs
@@ -91,18 +92,19 @@ def test_geyer_gait_from_apex_0965(geyer_walker, geyer_gait):
 
 def test_geyer_walks_on_for_20_s_from_apex_0965(geyer_walker, geyer_gait, walker_arrays):
     res = _run_rigid(geyer_walker, GEYER_APEX, SolverSettings(control="none"), walker_arrays)
-    assert res.PI[K.I_PHASE, 0] == K.PH_DONE and res.PD[K.A_T_END, 0] > 20.0
+    assert res.outcomes.crossed[0] and res.outcomes.end_time[0] > 20.0
     ev = res.events
-    assert not np.any(ev[:, K.E_KIND] == K.EV_STUMBLE)
-    td = ev[ev[:, K.E_KIND] == K.EV_TD]
-    assert np.sum(td[:, K.E_T] <= 20.0) >= 40  # ~45 steps in 20 s
+    assert not np.any(ev.kind == EventKind.STUMBLE)
+    td_t = ev.time[ev.kind == EventKind.TOUCH_DOWN]
+    assert np.sum(td_t <= 20.0) >= 40  # ~45 steps in 20 s
     # heights at vertical leg orientation (COM over the stance foot), step by step
-    p = res.rec_p
-    stance_x = np.where(p[:, K.RP_LEAD] == 0, p[:, K.RP_X0], p[:, K.RP_X1])
-    d = p[:, K.RP_U] - stance_x
-    single = p[:, K.RP_PHASE] == K.PH_SINGLE
+    p = res.records.walker
+    stance_x = np.where(p["stance_leg"] == 0, p["foot_x"][:, 0], p["foot_x"][:, 1])
+    d = p["com_x"] - stance_x
+    single = p["gait_phase"] == GaitPhase.SINGLE_SUPPORT
     k = np.nonzero(single[:-1] & single[1:] & (d[:-1] < 0) & (d[1:] >= 0))[0]
-    z_vlo = p[k, K.RP_Z] + (p[k + 1, K.RP_Z] - p[k, K.RP_Z]) * (-d[k]) / (d[k + 1] - d[k])
+    z = p["com_z"]
+    z_vlo = z[k] + (z[k + 1] - z[k]) * (-d[k]) / (d[k + 1] - d[k])
     dev = np.abs(z_vlo - geyer_gait.apex_height)
     # starting 6 mm below the fixed point, the walker circles it (the vertical-leg state
     # is 2-D: z and z') and is drawn in: the last ten deviations are smaller than the first ten
@@ -111,9 +113,8 @@ def test_geyer_walks_on_for_20_s_from_apex_0965(geyer_walker, geyer_gait, walker
 
 
 def test_geyer_walk_reproduces_the_periodic_gait(geyer_walker, geyer_gait):
-    ds = simulation.simulate_walk(geyer_walker, None, SolverSettings(control="none"), rigid_span=25.0,
-                                  gait=geyer_gait)
-    s = simulation.walk_summary(ds)
+    s = simulation.simulate_walk(geyer_walker, None, SolverSettings(control="none"), rigid_span=25.0,
+                                 gait=geyer_gait).summary
     assert s["status"] == "crossed"
     # started exactly on a symmetric periodic gait, every step is the same: the step
     # frequency and length measured over the walk equal the gait's to 1e-8 relative
@@ -128,8 +129,9 @@ def test_geyer_walk_reproduces_the_periodic_gait(geyer_walker, geyer_gait):
 def test_paper_control_law_holds_energy_in_a_first_order_band(paper_walker):
     bands = []
     for dt in (2e-3, 1e-3, 5e-4):
-        ds = simulation.simulate_walk(paper_walker, None, SolverSettings(dt=dt, control="paper"), rigid_span=25.0)
-        assert ds.attrs["summary_status"] == "crossed"
+        ds, summary = simulation.simulate_walk(paper_walker, None, SolverSettings(dt=dt, control="paper"),
+                                               rigid_span=25.0)
+        assert summary["status"] == "crossed"
         E = ds.energy.values
         F = ds.control_force.values
         ud = ds.com_vx.values
@@ -155,10 +157,10 @@ def test_paper_control_law_holds_energy_in_a_first_order_band(paper_walker):
 def test_continuous_control_holds_E0_to_integrator_accuracy(paper_walker, integrator, bound_1ms, min_ratio):
     errs = []
     for dt in (2e-3, 1e-3, 5e-4):
-        ds = simulation.simulate_walk(paper_walker, None,
-                                      SolverSettings(dt=dt, control="continuous", integrator=integrator),
-                                      rigid_span=25.0)
-        assert ds.attrs["summary_status"] == "crossed"
+        ds, summary = simulation.simulate_walk(paper_walker, None,
+                                               SolverSettings(dt=dt, control="continuous", integrator=integrator),
+                                               rigid_span=25.0)
+        assert summary["status"] == "crossed"
         E = ds.energy.values
         errs.append(np.nanmax(np.abs(E - paper_walker.energy)))
         # on rigid ground F = sum c L'^2 / u' >= 0: always a push forward
@@ -172,15 +174,15 @@ def test_continuous_control_holds_E0_to_integrator_accuracy(paper_walker, integr
 # ---------------------------------------------------------------------------
 @pytest.mark.parametrize("integrator", ["rk4", "newmark"])
 def test_damped_walker_without_control_stumbles_within_a_few_steps(paper_walker, integrator):
-    ds = simulation.simulate_walk(paper_walker, None, SolverSettings(control="none", integrator=integrator),
-                                  rigid_span=25.0)
-    assert ds.attrs["summary_status"] == "stumbled"
+    ds, summary = simulation.simulate_walk(paper_walker, None, SolverSettings(control="none", integrator=integrator),
+                                           rigid_span=25.0)
+    assert summary["status"] == "stumbled"
     kinds = ds.event_kind.values
-    assert kinds[-1] == K.EV_STUMBLE
-    n_td = int(np.sum(kinds == K.EV_TD))
+    assert kinds[-1] == EventKind.STUMBLE
+    n_td = int(np.sum(kinds == EventKind.TOUCH_DOWN))
     assert 1 <= n_td <= 6  # "stumbles after limited step cycles": 3 steps here
     assert ds.attrs["stumble_time_s"] < 4.0
-    assert ds.attrs["stumble_reason"] != K.R_NONE
+    assert ds.attrs["stumble_reason"] != StumbleReason.NONE
     E = ds.energy.values
     E = E[np.isfinite(E)]
     # dE/dt = -sum c L'^2 <= 0: E never rises by more than the integrator error of one
