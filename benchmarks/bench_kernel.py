@@ -43,30 +43,65 @@ try:
 except ImportError:  # imported as benchmarks.bench_kernel
     from benchmarks import host_probe
 
-from hsi_crowd import crowd_sim, engine, gait, simulation
+from hsi_crowd import engine, gait, simulation
 from hsi_crowd.bridge import paper_bridge
-from hsi_crowd.engine import WalkerArrays, run_walkers
+from hsi_crowd.engine import run_walkers
 from hsi_crowd.pedestrian import PAPER_WALKER
 from hsi_crowd.solver import SolverSettings
+from hsi_crowd.walkers import Walkers
 
-MODULES = (engine, gait, simulation, crowd_sim)
+MODULES = (engine,)  # the one module that calls the kernel
 
 
 def load(spec: str):
-    """A kernel module from a module name or a file path."""
+    """A kernel module from a module name or a file path (older kernels whose ``run``
+    took its 30 arguments one by one get the grouped signature, see _grouped_run)."""
     if spec.endswith(".py") and os.path.exists(spec):
         name = "kernel_" + os.path.splitext(os.path.basename(spec))[0]
         s = importlib.util.spec_from_file_location(name, spec)
         mod = importlib.util.module_from_spec(s)
         sys.modules[name] = mod
         s.loader.exec_module(mod)
-        return mod
-    return importlib.import_module(spec)
+    else:
+        mod = importlib.import_module(spec)
+    if mod.run.py_func.__code__.co_argcount == 30:
+        return _GroupedKernel(mod)
+    return mod
+
+
+class _GroupedKernel:
+    """An older kernel module seen through the current interface: its flat ``run`` called
+    with the grouped arguments (the module's own globals stay as they are, so that its
+    other functions still compile against its own ``run``)."""
+
+    def __init__(self, mod):
+        self._mod = mod
+        self.__name__ = mod.__name__
+        self.run = _grouped_run(mod.run)
+        self.run_flat = mod.run
+
+    def __getattr__(self, name):
+        return getattr(self._mod, name)
+
+
+def _grouped_run(run_flat):
+    """The grouped run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EV, C) of the
+    current kernel over the flat run of kernels before commit 'kernel blocks'."""
+    def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EV, C):
+        dt, n_steps, integ, ctrl, rec_every, rec_ped, gait_mode, n_repair = opts
+        om, xi, mm, tab = deck
+        PD, PI, PHI, X = walkers
+        phi_st, ST, ring = stats
+        rec_t, rec_st, rec_yv, rec_n, rec_p = rec
+        return run_flat(dt, n_steps, integ, ctrl, om, xi, mm, kind, tab, span, PD, PI, PHI, X, Yb, Vb,
+                        phi_st, ST, ring, rec_every, rec_t, rec_st, rec_yv, rec_n, rec_ped, rec_p, EV, C,
+                        gait_mode, n_repair)
+    return run
 
 
 @contextlib.contextmanager
 def use(K):
-    """Route the Python layer (engine, gait, simulation, crowd_sim) to kernel K."""
+    """Route the package (its one caller of the kernel, hsi_crowd.engine) to kernel K."""
     saved = [m.K for m in MODULES]
     for m in MODULES:
         m.K = K
@@ -91,29 +126,42 @@ def crowd_walkers(K, n, solver, seed=1, spread=20.0, thetas_deg=None):
     m = np.full(th_pool.size, 80.0)
     l0 = np.ones(th_pool.size)
     k = 1600.0 / (l0 * (1.0 - np.sin(th_pool)))
-    c = 2.0 * 0.08 * np.sqrt(k * m)
-    e0 = np.full(th_pool.size, 820.0)
-    gs = np.zeros((th_pool.size, 11))
-    gsolver = simulation.gait_solver(PAPER_WALKER, solver)
-    K.find_gaits(m, k, l0, c, th_pool, e0, gsolver.dt, gsolver.integrator_code, gsolver.control_code,
-                 gait.N_SCAN, gs)
-    ok = gs[:, 8] == 0
+    pool = Walkers(mass=m, leg_length=l0, damping_ratio=np.full(th_pool.size, 0.08), theta0=th_pool, k_leg=k,
+                   energy=np.full(th_pool.size, 820.0))
+    with use(K):
+        gs = engine.find_gaits(pool.mass, pool.k_leg, pool.leg_length, pool.c_leg, pool.theta0, pool.energy,
+                               simulation.gait_solver(PAPER_WALKER, solver))
+    ok = gs["status"] == engine.GAIT_STABLE
     idx = rng.choice(np.flatnonzero(ok), n)
     arr = np.sort(rng.uniform(0.0, spread, n)) if n > 1 else np.zeros(1)
-    return WalkerArrays(mass=m[idx], k_leg=k[idx], leg_length=l0[idx], c_leg=c[idx], theta0=th_pool[idx],
-                        energy=e0[idx], arrival=arr, x0=-solver.approach_steps * gs[idx, 3],
-                        z0=gs[idx, 0], ud0=gs[idx, 4]), gs
+    g = gs[idx]
+    w = pool.take(idx).replace(arrival=arr, apex_height=g["apex_height"], apex_speed=g["apex_speed"],
+                               step_time=g["step_time"], step_length=g["step_length"], accepted=np.ones(n, bool))
+    return w, gs
 
 
-def run_case(K, walkers: WalkerArrays, bridge, span, solver: SolverSettings, stations=(21.0,),
+def run_case(K, walkers: Walkers, bridge, span, solver: SolverSettings, stations=(21.0,),
              n_steps=None, event_capacity=20000, record_every=0, record_walker=-1, diag=False):
-    """engine.run_walkers with the kernel K, also returning the final walker states X.
-    Returns (result dict, seconds spent in K.run)."""
+    """engine.run_walkers with the kernel K. Returns (the Run, seconds spent in K.run)."""
     r = run_walkers(walkers, bridge, span, solver, stations=stations, record_every=record_every,
                     record_walker=record_walker, event_capacity=event_capacity, check_dt=False,
                     n_steps=n_steps, kernel=K, extra_counters=2 if diag else 0)
-    return dict(t_end=r.t_end, PD=r.PD, PI=r.PI, X=r.X, ST=r.ST, C=r.counters, EV=r.events, Y=r.Y, V=r.V,
-                rec_st=r.rec_st, rec_yv=r.rec_yv, rec_p=r.rec_p), r.run_seconds
+    return r, r.run_seconds
+
+
+def arrays_of(r) -> dict:
+    """Every array of a Run by name (outcomes, stations, events, records, end state), for
+    bitwise comparisons."""
+    out = {f"outcomes.{k}": v for k, v in vars(r.outcomes).items()}
+    out.update({f"stations.{k}": v for k, v in r.stations.items()})
+    out.update({f"events.{k}": v for k, v in vars(r.events).items()})
+    out.update({f"records.{k}": v for k, v in vars(r.records).items() if isinstance(v, np.ndarray)})
+    out.update({f"records.walker.{k}": v for k, v in (r.records.walker or {}).items()})
+    out.update({"modal_displacement": r.modal_displacement, "modal_velocity": r.modal_velocity,
+                "t_end": np.array(r.t_end),
+                "counters": np.array([r.counters.steps, r.counters.pedestrian_steps, r.counters.events_located,
+                                      r.counters.newton_failures, r.counters.root_failures])})
+    return out
 
 
 def rel(a, b, scale=None):
@@ -132,39 +180,39 @@ def rel(a, b, scale=None):
     return float(np.max(np.abs(a - b)) / s) if s > 0 else float(np.max(np.abs(a - b)))
 
 
-ACC_ROWS = ("A_NTD", "A_NTD_DECK", "A_T_FIRST", "A_X_FIRST", "A_T_LAST", "A_X_LAST", "A_W_CTRL", "A_FMAX",
-            "A_FSUM", "A_TDECK", "A_GRF_MAX", "A_T_END", "A_X_END", "A_W_CTRL_DECK", "W_LTD", "F_X0", "F_X1")
+OUTCOME_FIELDS = ("n_touchdowns", "n_touchdowns_on_deck", "first_touchdown", "last_touchdown", "control_work",
+                  "max_control_force", "mean_control_force", "time_on_deck", "max_grf", "end_time", "end_x",
+                  "control_work_on_deck")
 
 
-def compare(K0, r0, r1):
-    """Differences between two run_case results (relative to each quantity's scale)."""
+def compare(r0, r1):
+    """Differences between two Runs (relative to each quantity's scale)."""
     d = {}
-    d["peak_w"] = rel(r1["ST"][K0.ST_MAXW], r0["ST"][K0.ST_MAXW])
-    d["peak_a"] = rel(r1["ST"][K0.ST_MAXA], r0["ST"][K0.ST_MAXA])
-    d["rms_a"] = rel(np.sqrt(r1["ST"][K0.ST_SUMA2]), np.sqrt(r0["ST"][K0.ST_SUMA2]))
-    d["max_rms1s"] = rel(r1["ST"][K0.ST_MAXRMS], r0["ST"][K0.ST_MAXRMS])
-    e0, e1 = r0["EV"], r1["EV"]
-    same_ev = e0.shape == e1.shape and np.array_equal(e0[:, [K0.E_PED, K0.E_KIND, K0.E_SLOT]],
-                                                      e1[:, [K0.E_PED, K0.E_KIND, K0.E_SLOT]])
+    for key, stat in (("peak_w", "peak_displacement"), ("peak_a", "peak_acceleration"), ("rms_a", "rms_acceleration"),
+                      ("max_rms1s", "max_1s_rms_acceleration")):
+        d[key] = rel(r1.stations[stat], r0.stations[stat])
+    e0, e1 = r0.events, r1.events
+    same_ev = len(e0) == len(e1) and all(np.array_equal(getattr(e0, k), getattr(e1, k)) for k in ("walker", "kind", "leg"))
     d["events_same_sequence"] = bool(same_ev)
     d["n_events"] = (len(e0), len(e1))
     if same_ev and len(e0):
-        d["event_t_abs_s"] = float(np.max(np.abs(e1[:, K0.E_T] - e0[:, K0.E_T])))
-        d["event_t"] = rel(e1[:, K0.E_T], e0[:, K0.E_T])
-        d["event_x"] = rel(e1[:, K0.E_X], e0[:, K0.E_X])
-    d["phase_reason_same"] = bool(np.array_equal(r0["PI"][[0, 2]], r1["PI"][[0, 2]]))
-    d["X"] = max(rel(r1["X"][q], r0["X"][q]) for q in range(4))
-    d["Y"] = rel(np.concatenate([r1["Y"], r1["V"]]), np.concatenate([r0["Y"], r0["V"]]))
-    # (the row of the trailing leg's length at touch-down was called R_LTD before the kernel's layout was named)
-    row = {name: getattr(K0, name, getattr(K0, "R_LTD", None) if name == "W_LTD" else None) for name in ACC_ROWS}
-    d["acc"] = max(rel(r1["PD"][row[name]], r0["PD"][row[name]]) for name in ACC_ROWS)
-    d["worst_acc_row"] = max(ACC_ROWS, key=lambda name: rel(r1["PD"][row[name]], r0["PD"][row[name]]))
-    d["steps_same"] = int(r0["C"][K0.C_STEPS]) == int(r1["C"][K0.C_STEPS])
-    d["events_located"] = (int(r0["C"][K0.C_EVENTS_LOCATED]), int(r1["C"][K0.C_EVENTS_LOCATED]))
-    d["newton_fail"] = (int(r0["C"][K0.C_NEWTON_FAIL]), int(r1["C"][K0.C_NEWTON_FAIL]))
-    if len(r1["C"]) > K0.NC:
-        d["max_event_residual_m"] = r1["C"][K0.NC] * 1e-18
-        d["polish_substeps"] = int(r1["C"][K0.NC + 1])
+        d["event_t_abs_s"] = float(np.max(np.abs(e1.time - e0.time)))
+        d["event_t"] = rel(e1.time, e0.time)
+        d["event_x"] = rel(e1.x, e0.x)
+    d["phase_reason_same"] = bool(np.array_equal(r0.outcomes.crossed, r1.outcomes.crossed)
+                                  and np.array_equal(r0.outcomes.stumble_reason, r1.outcomes.stumble_reason))
+    d["X"] = rel(r1.outcomes.final_state, r0.outcomes.final_state)
+    d["Y"] = rel(np.concatenate([r1.modal_displacement, r1.modal_velocity]),
+                 np.concatenate([r0.modal_displacement, r0.modal_velocity]))
+    accs = {name: rel(getattr(r1.outcomes, name), getattr(r0.outcomes, name)) for name in OUTCOME_FIELDS}
+    d["acc"] = max(accs.values())
+    d["worst_acc_row"] = max(accs, key=accs.get)
+    d["steps_same"] = r0.counters.steps == r1.counters.steps
+    d["events_located"] = (r0.counters.events_located, r1.counters.events_located)
+    d["newton_fail"] = (r0.counters.newton_failures, r1.counters.newton_failures)
+    if r1.counters.polish_substeps >= 0:
+        d["max_event_residual_m"] = r1.counters.max_event_residual
+        d["polish_substeps"] = r1.counters.polish_substeps
     return d
 
 
@@ -183,10 +231,8 @@ def check(Kref, Knew, tol=1e-7):
             out = []
             for K in (Kref, Knew):
                 with use(K):
-                    ds = simulation.simulate_walk(PAPER_WALKER, paper_bridge(3), solver)
-                out.append(ds)
-            a, b = out
-            s0, s1 = simulation.walk_summary(a), simulation.walk_summary(b)
+                    out.append(simulation.simulate_walk(PAPER_WALKER, paper_bridge(3), solver))
+            (a, s0), (b, s1) = out
             num = [k for k in s0 if isinstance(s0[k], float)]
             dsum = max(abs(s1[k] - s0[k]) / max(abs(s0[k]), 1e-300) for k in num if np.isfinite(s0[k]))
             same_status = s0["status"] == s1["status"] and s0["steps"] == s1["steps"]
@@ -214,7 +260,7 @@ def check(Kref, Knew, tol=1e-7):
                         w, _ = crowd_walkers(K, n, solver, spread=2.0 * n ** 0.5 if n > 1 else 0.0)
                         r, sec = run_case(K, w, bridge, 42.0, solver, stations=(21.0, 10.5), diag=K is Knew)
                         res.append(r)
-                    d = compare(Kref, res[0], res[1])
+                    d = compare(res[0], res[1])
                     good = (worst(d) < tol and d["events_same_sequence"] and d["phase_reason_same"]
                             and d["steps_same"])
                     ok &= good
@@ -227,14 +273,14 @@ def check(Kref, Knew, tol=1e-7):
     solver = SolverSettings()
     with use(Knew):
         g = gait.find_gait(PAPER_WALKER, solver)
-        ds1 = simulation.simulate_walk(PAPER_WALKER, paper_bridge(3), solver, gait=g)
+        ds1, s1 = simulation.simulate_walk(PAPER_WALKER, paper_bridge(3), solver, gait=g)
         wa = simulation.start_on_gait(PAPER_WALKER, g, solver.approach_steps)
         r = engine.run_walkers(wa, paper_bridge(3), 42.0, solver, stations=(21.0,), record_every=0,
                                record_walker=-1, event_capacity=0)
-    same = (r.ST[Knew.ST_MAXW, 0] == ds1.attrs["summary_peak_midspan_displacement_m"]
-            and r.ST[Knew.ST_MAXA, 0] == ds1.attrs["summary_peak_midspan_acceleration_m_s2"]
-            and r.PD[Knew.A_W_CTRL, 0] == ds1.attrs["control_work_j"]
-            and r.PD[Knew.A_FMAX, 0] == ds1.attrs["summary_max_control_force_n"])
+    same = (r.stations["peak_displacement"][0] == s1["peak_midspan_displacement_m"]
+            and r.stations["peak_acceleration"][0] == s1["peak_midspan_acceleration_m_s2"]
+            and r.outcomes.control_work[0] == ds1.attrs["control_work_j"]
+            and r.outcomes.max_control_force[0] == s1["max_control_force_n"])
     ok &= same
     print(f"{'OK ' if same else 'BAD'} crowd of one (no recording, no event log) == simulate_walk bitwise: {same}")
     # (c) determinism
@@ -243,7 +289,8 @@ def check(Kref, Knew, tol=1e-7):
         w, _ = crowd_walkers(Knew, 100, solver, spread=20.0)
         r1, _ = run_case(Knew, w, paper_bridge(3), 42.0, solver)
         r2, _ = run_case(Knew, w, paper_bridge(3), 42.0, solver)
-        same = all(np.array_equal(r1[k], r2[k], equal_nan=True) for k in ("PD", "PI", "X", "ST", "C", "EV", "Y", "V"))
+        a1, a2 = arrays_of(r1), arrays_of(r2)
+        same = all(np.array_equal(a1[k], a2[k], equal_nan=True) for k in a1)
         ok &= same
         print(f"{'OK ' if same else 'BAD'} rerun bitwise identical ({integ}, 100 walkers): {same}")
     print("ALL OK" if ok else "SOME CHECKS FAILED")
@@ -262,11 +309,8 @@ def speed_case(K, n, nm, seconds, integ="rk4", ctrl="paper", reps=3, pool=None):
     w, gs = pool
     rng = np.random.default_rng(7)
     idx = rng.integers(0, w.n, n)
-    walkers = WalkerArrays(mass=w.mass[idx], k_leg=w.k_leg[idx], leg_length=w.leg_length[idx],
-                           c_leg=w.c_leg[idx], theta0=w.theta0[idx], energy=w.energy[idx],
-                           arrival=np.sort(rng.uniform(0.0, 0.6, n)) if n > 1 else np.zeros(1),
-                           x0=rng.uniform(2.0, 30.0, n) if n > 1 else np.full(1, -2.0),
-                           z0=w.z0[idx], ud0=w.ud0[idx])
+    walkers = w.take(idx).replace(arrival=np.sort(rng.uniform(0.0, 0.6, n)) if n > 1 else np.zeros(1),
+                                  x0=rng.uniform(2.0, 30.0, n) if n > 1 else np.full(1, -2.0))
     bridge = paper_bridge(nm)
     n_steps = int(round(seconds / solver.dt))
     best = np.inf
@@ -275,8 +319,7 @@ def speed_case(K, n, nm, seconds, integ="rk4", ctrl="paper", reps=3, pool=None):
         r, sec = run_case(K, walkers, bridge, 42.0, solver, stations=(21.0, 10.5), n_steps=n_steps,
                           event_capacity=0)
         best = min(best, sec)
-    ps = int(r["C"][K.C_PEDSTEPS])
-    return ps / best, int(r["C"][K.C_EVENTS_LOCATED]) / max(int(r["C"][K.C_STEPS]), 1)
+    return r.counters.pedestrian_steps / best, r.counters.events_located / max(r.counters.steps, 1)
 
 
 def speed(Kref, Knew, reps=3, quick=False, ns=(1, 10, 100, 1000), modes=(1, 3, 5, 10)):

@@ -58,7 +58,6 @@ def ab(study, pairs):
 
 def parts(study, index=1):
     """Time of each paired part of one realization (the functions the realization calls)."""
-    from hsi_crowd import _kernel as K
     from hsi_crowd import crowd_sim as CS
     from hsi_crowd import paired as P
     from hsi_crowd.engine import run_walkers
@@ -68,7 +67,7 @@ def parts(study, index=1):
     t0 = time.perf_counter()
     d = CS.draw_crowd(study.population, study.arrivals, study.duration_s, s, realization_rng(study, index))
     t1 = time.perf_counter()
-    wa = CS._walker_arrays(d, s)
+    wa = d.accepted_walkers()
     res = run_walkers(wa, study.bridge, study.bridge.span, s, stations=study.stations, record_every=0)
     t2 = time.perf_counter()
     ff = CS.crowd_footfalls(d, study.population, s)
@@ -78,7 +77,7 @@ def parts(study, index=1):
         ta = time.perf_counter()
         P.paired_statistics(study.bridge, wa, ff, P.PairedModels((m,), study.paired.harmonic_load), s,
                             study.stations, seed=realization_rng(study, index), accepted=d.accepted,
-                            n_samples_min=int(res.counters[K.C_STEPS]))
+                            n_samples_min=res.counters.steps)
         out[m] = time.perf_counter() - ta
     print(f"  parts of realization {index} ({wa.n} walkers): draw and gaits {t1 - t0:.3f} s, HSI kernel "
           f"{t2 - t1:.3f} s, footfalls {t3 - t2:.3f} s, " + ", ".join(f"{k} {v:.3f} s" for k, v in out.items()))

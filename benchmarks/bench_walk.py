@@ -33,7 +33,6 @@ from pathlib import Path
 
 import host_probe
 
-from hsi_crowd import _kernel as K
 from hsi_crowd import gait as gait_mod
 from hsi_crowd.bridge import PAPER_BRIDGE, paper_bridge
 from hsi_crowd.engine import run_walkers
@@ -100,9 +99,9 @@ def main(argv=None):
     t_gait, t_gait_med, _ = _best(lambda: gait_mod.find_gait(walker, solver), args.repeat)
     print(f"find_gait: {t_gait * 1e3:.1f} ms (median {t_gait_med * 1e3:.1f} ms)")
 
-    t_sim, t_sim_med, ds = _best(lambda: simulate_walk(walker, bridge, solver, gait=g), args.repeat)
-    n_ps = int(ds.attrs["pedestrian_steps"])
-    t_cross = float(ds.time.values[-1])
+    t_sim, t_sim_med, walk = _best(lambda: simulate_walk(walker, bridge, solver, gait=g), args.repeat)
+    n_ps = int(walk.dataset.attrs["pedestrian_steps"])  # work counter (attributes; not a summary key)
+    t_cross = float(walk.dataset.time.values[-1])
     print(f"simulate_walk (gait given, full records): {n_ps} pedestrian-steps ({t_cross:.2f} s simulated) in "
           f"{t_sim:.3f} s -> {n_ps / t_sim:,.0f} pedestrian-steps/s per core (median {n_ps / t_sim_med:,.0f})")
     t_full, _, _ = _best(lambda: simulate_walk(walker, bridge, solver), max(1, args.repeat // 2))
@@ -115,7 +114,7 @@ def main(argv=None):
                            record_walker=-1, event_capacity=0)
 
     t_k, t_k_med, res = _best(kernel_only, args.repeat)
-    n_k = int(res.counters[K.C_PEDSTEPS])
+    n_k = res.counters.pedestrian_steps
     print(f"engine.run_walkers (no recording): {n_k} pedestrian-steps in {t_k * 1e3:.1f} ms -> "
           f"{n_k / t_k:,.0f} pedestrian-steps/s per core (median {n_k / t_k_med:,.0f}); "
           f"{t_k / n_k * 1e9:.0f} ns per pedestrian-step; {host_probe.fraction(n_k / t_k, probe):.1%} of the probe's "
