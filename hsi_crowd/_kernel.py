@@ -214,6 +214,7 @@ DK_O2Y, DK_O2V, DK_O4Y, DK_O4V = 43, 44, 45, 46  # the rest of the deck at a sub
 DK_ZEY, DK_ZEV, DK_ZAY, DK_ZAV, DK_ZSY, DK_ZSV = 47, 48, 49, 50, 51, 52  # walker's response: end, sums, stage
 DK_EA = 53  # deck acceleration under the walker at the end of the step
 NDK = 54
+assert NWS == NDK == 54  # _rows() spells out 54 rows
 # entries of wk, one walker's data for the event search on the interpolant of an interval
 (WK_U0, WK_UD0, WK_UDD0, WK_U1, WK_UD1, WK_UDD1,  # u, u', u'' at both ends
  WK_Z0, WK_ZD0, WK_ZDD0, WK_Z1, WK_ZD1, WK_ZDD1,  # z, z', z'' at both ends
@@ -1062,8 +1063,8 @@ def _newmark_leg_tangent(rx, rz, k, l0, c):
     ex = rx / L
     ezz = rz / L
     fa_l = k * (l0 - L) / L
-    return (k * ex * ex - fa_l * (1.0 - ex * ex), k * ex * ezz + fa_l * ex * ezz, k * ezz * ezz - fa_l * (1.0 - ezz * ezz),
-            c * ex * ex, c * ex * ezz, c * ezz * ezz)
+    return (k * ex * ex - fa_l * (1.0 - ex * ex), k * ex * ezz + fa_l * ex * ezz,
+            k * ezz * ezz - fa_l * (1.0 - ezz * ezz), c * ex * ex, c * ex * ezz, c * ezz * ezz)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -1176,7 +1177,7 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
 # ---- the blocks of a grid step (_steps), each called from one place ----------------
 
 @njit(cache=True, nogil=True, inline="always")
-def _grid_point(step, t, dt, n, paper, cont, span, WS, deck, Yb, Vb, DK, phi_st, ST, ring, rec, rec_every,
+def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec, rec_every,
                 rec_ped, PD, PI, pos, C):
     """Bookkeeping at a grid point: every walker's energy and control force (paper eq. 5
     with du = u' dt, held over the step; the first stage corrected for it), its
@@ -1188,25 +1189,25 @@ def _grid_point(step, t, dt, n, paper, cont, span, WS, deck, Yb, Vb, DK, phi_st,
     REC_T, REC_ST, REC_YV, REC_N, REC_P = rec
     n_rec_max = REC_T.shape[0]
     n_rec_p = REC_P.shape[0]
-    su = WS[WS_U]
-    sz = WS[WS_Z]
-    sud = WS[WS_UD]
-    szd = WS[WS_ZD]
-    kudd = WS[WS_K1U]
-    plz_ = WS[WS_PLZ]
-    ptz_ = WS[WS_PTZ]
-    espr_ = WS[WS_ESPR]
-    fce_ = WS[WS_FCE]
-    m_ = WS[WS_M]
-    im_ = WS[WS_IM]
-    e0_ = WS[WS_E0]
-    fc_ = WS[WS_FC]
-    atdeck_ = WS[WS_TDECK]
-    afsum_ = WS[WS_FSUM]
-    afmax_ = WS[WS_FMAX]
-    agrf_ = WS[WS_GRFMAX]
-    ugrid_ = WS[WS_UGRID]
-    A0 = DK[DK_A0]
+    su = WV[WS_U]
+    sz = WV[WS_Z]
+    sud = WV[WS_UD]
+    szd = WV[WS_ZD]
+    kudd = WV[WS_K1U]
+    plz_ = WV[WS_PLZ]
+    ptz_ = WV[WS_PTZ]
+    espr_ = WV[WS_ESPR]
+    fce_ = WV[WS_FCE]
+    m_ = WV[WS_M]
+    im_ = WV[WS_IM]
+    e0_ = WV[WS_E0]
+    fc_ = WV[WS_FC]
+    atdeck_ = WV[WS_TDECK]
+    afsum_ = WV[WS_FSUM]
+    afmax_ = WV[WS_FMAX]
+    agrf_ = WV[WS_GRFMAX]
+    ugrid_ = WV[WS_UGRID]
+    A0 = DV[DK_A0]
     for a in range(n):
         u = su[a]
         if paper:
@@ -1320,32 +1321,32 @@ def _record_walker(nr, j, WS, PD, PI, pos, REC_P):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _interval_start(rk4, h, n, nv, WS, DK, deck, Yb, Vb, PL, PT):
+def _interval_start(rk4, h, n, nv, WS, WV, DK, DV, deck, Yb, Vb, PL, PT):
     """The start of an interval's integration: RK4's end-state accumulators and second
     stage from the first; Newmark's frozen iteration matrix (diagonal for the modes, the
     2x2 leg tangent for each walker) and its starting iterate."""
     om, xi, Mm, tab = deck
     nm = om.shape[0]
-    su = WS[WS_U]
-    sz = WS[WS_Z]
-    sud = WS[WS_UD]
-    szd = WS[WS_ZD]
-    kudd = WS[WS_K1U]
-    kzdd = WS[WS_K1Z]
-    A0 = DK[DK_A0]
+    su = WV[WS_U]
+    sz = WV[WS_Z]
+    sud = WV[WS_UD]
+    szd = WV[WS_ZD]
+    kudd = WV[WS_K1U]
+    kzdd = WV[WS_K1Z]
+    A0 = DV[DK_A0]
     if rk4:
-        eu = WS[WS_SU]
-        ez = WS[WS_SZ]
-        eud = WS[WS_SUD]
-        ezd = WS[WS_SZD]
-        u1 = WS[WS_U1]
-        z1 = WS[WS_Z1]
-        ud1 = WS[WS_UD1]
-        zd1 = WS[WS_ZD1]
-        Y1 = DK[DK_Y1]
-        V1 = DK[DK_V1]
-        SY = DK[DK_SY]
-        SV = DK[DK_SV]
+        eu = WV[WS_SU]
+        ez = WV[WS_SZ]
+        eud = WV[WS_SUD]
+        ezd = WV[WS_SZD]
+        u1 = WV[WS_U1]
+        z1 = WV[WS_Z1]
+        ud1 = WV[WS_UD1]
+        zd1 = WV[WS_ZD1]
+        Y1 = DV[DK_Y1]
+        V1 = DV[DK_V1]
+        SY = DV[DK_SY]
+        SV = DV[DK_SV]
         wgt = h / 6.0
         cn = 0.5 * h
         for a in range(nv):
@@ -1364,10 +1365,10 @@ def _interval_start(rk4, h, n, nv, WS, DK, deck, Yb, Vb, PL, PT):
             SY[i] = Yb[i] + cn * Vb[i]
             SV[i] = Vb[i] + cn * A0[i]
         return
-    ab = DK[DK_NMA]
-    sb = DK[DK_NMS]
-    ap0 = WS[WS_NMA_U]
-    ap1 = WS[WS_NMA_Z]
+    ab = DV[DK_NMA]
+    sb = DV[DK_NMS]
+    ap0 = WV[WS_NMA_U]
+    ap1 = WV[WS_NMA_Z]
     for i in range(nm):
         ab[i] = A0[i]
         sb[i] = 1.0 + h * xi[i] * om[i] + 0.25 * h * h * om[i] * om[i]
@@ -1401,25 +1402,25 @@ def _interval_start(rk4, h, n, nv, WS, DK, deck, Yb, Vb, PL, PT):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _newmark_trial(h, n, WS, DK, Yb, Vb, nm):
+def _newmark_trial(h, n, WS, WV, DK, DV, Yb, Vb, nm):
     """The state at the end of a Newmark interval from the iterated accelerations (average
     acceleration: gamma 1/2, beta 1/4) into the stage rows, to be evaluated."""
-    su = WS[WS_U]
-    sz = WS[WS_Z]
-    sud = WS[WS_UD]
-    szd = WS[WS_ZD]
-    kudd = WS[WS_K1U]
-    kzdd = WS[WS_K1Z]
-    ap0 = WS[WS_NMA_U]
-    ap1 = WS[WS_NMA_Z]
-    eu = WS[WS_SU]
-    ez = WS[WS_SZ]
-    eud = WS[WS_SUD]
-    ezd = WS[WS_SZD]
-    A0 = DK[DK_A0]
-    ab = DK[DK_NMA]
-    SY = DK[DK_SY]
-    SV = DK[DK_SV]
+    su = WV[WS_U]
+    sz = WV[WS_Z]
+    sud = WV[WS_UD]
+    szd = WV[WS_ZD]
+    kudd = WV[WS_K1U]
+    kzdd = WV[WS_K1Z]
+    ap0 = WV[WS_NMA_U]
+    ap1 = WV[WS_NMA_Z]
+    eu = WV[WS_SU]
+    ez = WV[WS_SZ]
+    eud = WV[WS_SUD]
+    ezd = WV[WS_SZD]
+    A0 = DV[DK_A0]
+    ab = DV[DK_NMA]
+    SY = DV[DK_SY]
+    SV = DV[DK_SV]
     hh = 0.25 * h * h
     for a in range(n):
         eu[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
@@ -1432,7 +1433,7 @@ def _newmark_trial(h, n, WS, DK, Yb, Vb, nm):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _stage_state(stage, nv, WS, DK, Yb, Vb, nm):
+def _stage_state(stage, nv, WS, WV, DK, DV, Yb, Vb, nm):
     """The state the stage is evaluated at, where it is not already in the stage rows:
     the interval's start (first stage) or its end (the end derivatives)."""
     if stage == STAGE_START:
@@ -1441,10 +1442,10 @@ def _stage_state(stage, nv, WS, DK, Yb, Vb, nm):
         r_u, r_z, r_ud, r_zd = WS_U1, WS_Z1, WS_UD1, WS_ZD1
     else:
         return
-    eu = WS[WS_SU]
-    ez = WS[WS_SZ]
-    eud = WS[WS_SUD]
-    ezd = WS[WS_SZD]
+    eu = WV[WS_SU]
+    ez = WV[WS_SZ]
+    eud = WV[WS_SUD]
+    ezd = WV[WS_SZD]
     fu = WS[r_u]
     fz = WS[r_z]
     fud = WS[r_ud]
@@ -1454,15 +1455,15 @@ def _stage_state(stage, nv, WS, DK, Yb, Vb, nm):
         ez[a] = fz[a]
         eud[a] = fud[a]
         ezd[a] = fzd[a]
-    SY = DK[DK_SY]
-    SV = DK[DK_SV]
+    SY = DV[DK_SY]
+    SV = DV[DK_SV]
     if stage == STAGE_START:
         for i in range(nm):
             SY[i] = Yb[i]
             SV[i] = Vb[i]
     else:
-        Y1 = DK[DK_Y1]
-        V1 = DK[DK_V1]
+        Y1 = DV[DK_Y1]
+        V1 = DV[DK_V1]
         for i in range(nm):
             SY[i] = Y1[i]
             SV[i] = V1[i]
@@ -1483,7 +1484,7 @@ def _slot_loads(Q, fl, ft, PL, PT, nm, nv):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, DK, deck, Yb, Vb, PL, PT):
+def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT):
     """Evaluation of the whole system at the stage rows (walkers' SU..SZD, deck's SY, SV):
     the deck under every foot, both legs of every walker (branch-free, ds = 1 in double
     support), its accelerations and leg loads; the modal loads and the deck's
@@ -1492,38 +1493,38 @@ def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, DK, deck, Yb, 
     force. The deck's stage accelerations are kept for the per-walker repair."""
     om, xi, Mm, tab = deck
     nm = om.shape[0]
-    eu = WS[WS_SU]
-    ez = WS[WS_SZ]
-    eud = WS[WS_SUD]
-    ezd = WS[WS_SZD]
-    dudd = WS[WS_DUDD]
-    dzdd = WS[WS_DZDD]
-    plz_ = WS[WS_PLZ]
-    ptz_ = WS[WS_PTZ]
-    ll_ = WS[WS_LL]
-    lt_ = WS[WS_LT]
-    espr_ = WS[WS_ESPR]
-    fce_ = WS[WS_FCE]
-    wl_ = WS[WS_WL]
-    wdl_ = WS[WS_WDL]
-    wt_ = WS[WS_WT]
-    wdt_ = WS[WS_WDT]
-    im_ = WS[WS_IM]
-    k_ = WS[WS_K]
-    l0_ = WS[WS_L0]
-    c_ = WS[WS_C]
-    xl_ = WS[WS_XL]
-    xt_ = WS[WS_XT]
-    ds_ = WS[WS_DS]
-    ltd_ = WS[WS_LTD]
-    iden_ = WS[WS_IDEN]
-    fc_ = WS[WS_FC]
-    SY = DK[DK_SY]
-    SV = DK[DK_SV]
-    Y1 = DK[DK_Y1]
-    V1 = DK[DK_V1]
-    DA = DK[DK_DA]
-    Q = DK[DK_Q]
+    eu = WV[WS_SU]
+    ez = WV[WS_SZ]
+    eud = WV[WS_SUD]
+    ezd = WV[WS_SZD]
+    dudd = WV[WS_DUDD]
+    dzdd = WV[WS_DZDD]
+    plz_ = WV[WS_PLZ]
+    ptz_ = WV[WS_PTZ]
+    ll_ = WV[WS_LL]
+    lt_ = WV[WS_LT]
+    espr_ = WV[WS_ESPR]
+    fce_ = WV[WS_FCE]
+    wl_ = WV[WS_WL]
+    wdl_ = WV[WS_WDL]
+    wt_ = WV[WS_WT]
+    wdt_ = WV[WS_WDT]
+    im_ = WV[WS_IM]
+    k_ = WV[WS_K]
+    l0_ = WV[WS_L0]
+    c_ = WV[WS_C]
+    xl_ = WV[WS_XL]
+    xt_ = WV[WS_XT]
+    ds_ = WV[WS_DS]
+    ltd_ = WV[WS_LTD]
+    iden_ = WV[WS_IDEN]
+    fc_ = WV[WS_FC]
+    SY = DV[DK_SY]
+    SV = DV[DK_SV]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
+    DA = DV[DK_DA]
+    Q = DV[DK_Q]
     if n >= _NVEC:
         if nm > 0:
             y = SY[0]
@@ -1643,14 +1644,14 @@ def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, DK, deck, Yb, 
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _first_stage(nv, WS, DK, nm):
+def _first_stage(nv, WS, WV, DK, DV, nm):
     """The evaluation at the interval's start becomes its first stage."""
-    kudd = WS[WS_K1U]
-    kzdd = WS[WS_K1Z]
-    dudd = WS[WS_DUDD]
-    dzdd = WS[WS_DZDD]
-    A0 = DK[DK_A0]
-    DA = DK[DK_DA]
+    kudd = WV[WS_K1U]
+    kzdd = WV[WS_K1Z]
+    dudd = WV[WS_DUDD]
+    dzdd = WV[WS_DZDD]
+    A0 = DV[DK_A0]
+    DA = DV[DK_DA]
     for a in range(nv):
         kudd[a] = dudd[a]
         kzdd[a] = dzdd[a]
@@ -1659,22 +1660,22 @@ def _first_stage(nv, WS, DK, nm):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _rk4_walkers(stage, h, nv, WS):
+def _rk4_walkers(stage, h, nv, WS, WV):
     """RK4 after stages 2-4: the walkers' end-state accumulation and next stage state."""
-    su = WS[WS_U]
-    sz = WS[WS_Z]
-    sud = WS[WS_UD]
-    szd = WS[WS_ZD]
-    eu = WS[WS_SU]
-    ez = WS[WS_SZ]
-    eud = WS[WS_SUD]
-    ezd = WS[WS_SZD]
-    u1 = WS[WS_U1]
-    z1 = WS[WS_Z1]
-    ud1 = WS[WS_UD1]
-    zd1 = WS[WS_ZD1]
-    dudd = WS[WS_DUDD]
-    dzdd = WS[WS_DZDD]
+    su = WV[WS_U]
+    sz = WV[WS_Z]
+    sud = WV[WS_UD]
+    szd = WV[WS_ZD]
+    eu = WV[WS_SU]
+    ez = WV[WS_SZ]
+    eud = WV[WS_SUD]
+    ezd = WV[WS_SZD]
+    u1 = WV[WS_U1]
+    z1 = WV[WS_Z1]
+    ud1 = WV[WS_UD1]
+    zd1 = WV[WS_ZD1]
+    dudd = WV[WS_DUDD]
+    dzdd = WV[WS_DZDD]
     wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
     cn = 0.5 * h if stage == STAGE_2 else h
     for a in range(nv):
@@ -1692,21 +1693,21 @@ def _rk4_walkers(stage, h, nv, WS):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _newmark_iterate(n, WS, DK, nm):
+def _newmark_iterate(n, WS, WV, DK, DV, nm):
     """One modified Newton-Raphson update of the Newmark end accelerations (the walkers'
     2x2 blocks and the modes' diagonal frozen at the step's start); returns the largest
     correction."""
-    dudd = WS[WS_DUDD]
-    dzdd = WS[WS_DZDD]
-    ap0 = WS[WS_NMA_U]
-    ap1 = WS[WS_NMA_Z]
-    si0 = WS[WS_NMI00]
-    si1 = WS[WS_NMI01]
-    si2 = WS[WS_NMI10]
-    si3 = WS[WS_NMI11]
-    ab = DK[DK_NMA]
-    sb = DK[DK_NMS]
-    DA = DK[DK_DA]
+    dudd = WV[WS_DUDD]
+    dzdd = WV[WS_DZDD]
+    ap0 = WV[WS_NMA_U]
+    ap1 = WV[WS_NMA_Z]
+    si0 = WV[WS_NMI00]
+    si1 = WV[WS_NMI01]
+    si2 = WV[WS_NMI10]
+    si3 = WV[WS_NMI11]
+    ab = DV[DK_NMA]
+    sb = DV[DK_NMS]
+    DA = DV[DK_DA]
     dmax = 0.0
     for a in range(n):
         r1 = ap0[a] - dudd[a]
@@ -1724,24 +1725,24 @@ def _newmark_iterate(n, WS, DK, nm):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _newmark_end(h, n, WS, DK, Yb, Vb, nm):
+def _newmark_end(h, n, WS, WV, DK, DV, Yb, Vb, nm):
     """The Newmark end state from the converged accelerations."""
-    su = WS[WS_U]
-    sz = WS[WS_Z]
-    sud = WS[WS_UD]
-    szd = WS[WS_ZD]
-    kudd = WS[WS_K1U]
-    kzdd = WS[WS_K1Z]
-    ap0 = WS[WS_NMA_U]
-    ap1 = WS[WS_NMA_Z]
-    u1 = WS[WS_U1]
-    z1 = WS[WS_Z1]
-    ud1 = WS[WS_UD1]
-    zd1 = WS[WS_ZD1]
-    A0 = DK[DK_A0]
-    ab = DK[DK_NMA]
-    Y1 = DK[DK_Y1]
-    V1 = DK[DK_V1]
+    su = WV[WS_U]
+    sz = WV[WS_Z]
+    sud = WV[WS_UD]
+    szd = WV[WS_ZD]
+    kudd = WV[WS_K1U]
+    kzdd = WV[WS_K1Z]
+    ap0 = WV[WS_NMA_U]
+    ap1 = WV[WS_NMA_Z]
+    u1 = WV[WS_U1]
+    z1 = WV[WS_Z1]
+    ud1 = WV[WS_UD1]
+    zd1 = WV[WS_ZD1]
+    A0 = DV[DK_A0]
+    ab = DV[DK_NMA]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
     hh = 0.25 * h * h
     for a in range(n):
         u1[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
@@ -1763,7 +1764,7 @@ def _deck_bound(Y, phimax, nm):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _screen_events(tt, h, n, gait_mode, rep, cont, WS, DK, deck, kind, span, Yb, Vb, PL, PT, PD, PI, act,
+def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, span, Yb, Vb, PL, PT, PD, PI, act,
                    EVLOG, C, wk, wkb, PF):
     """Events inside an interval [tt, tt + h]: every walker's event function (touch-down
     only while descending at the end), the instants from the quintic Hermite interpolant
@@ -1773,13 +1774,13 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, DK, deck, kind, span, Yb,
     repaired, fraction of a gait-mode stop or -1)."""
     om, xi, Mm, tab = deck
     nm = om.shape[0]
-    A0 = DK[DK_A0]
-    Y1 = DK[DK_Y1]
-    V1 = DK[DK_V1]
-    DA = DK[DK_DA]
-    yth = DK[DK_YTH]
-    scratch = DK[DK_SCRATCH]
-    phimax = DK[DK_PHIMAX]
+    A0 = DV[DK_A0]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
+    DA = DV[DK_DA]
+    yth = DV[DK_YTH]
+    scratch = DV[DK_SCRATCH]
+    phimax = DV[DK_PHIMAX]
     bnd1 = _deck_bound(Y1, phimax, nm)
     bnd0 = _deck_bound(Yb, phimax, nm)
     best = 2.0
@@ -1823,31 +1824,31 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, DK, deck, kind, span, Yb,
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _take_interval(nv, WS, DK, Yb, Vb, nm, with_derivatives):
+def _take_interval(nv, WS, WV, DK, DV, Yb, Vb, nm, with_derivatives):
     """The interval's end state becomes the start of what follows (with the end
     derivatives as the next first stage when the interval was a whole one)."""
-    su = WS[WS_U]
-    sz = WS[WS_Z]
-    sud = WS[WS_UD]
-    szd = WS[WS_ZD]
-    u1 = WS[WS_U1]
-    z1 = WS[WS_Z1]
-    ud1 = WS[WS_UD1]
-    zd1 = WS[WS_ZD1]
-    Y1 = DK[DK_Y1]
-    V1 = DK[DK_V1]
+    su = WV[WS_U]
+    sz = WV[WS_Z]
+    sud = WV[WS_UD]
+    szd = WV[WS_ZD]
+    u1 = WV[WS_U1]
+    z1 = WV[WS_Z1]
+    ud1 = WV[WS_UD1]
+    zd1 = WV[WS_ZD1]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
     for a in range(nv):
         su[a] = u1[a]
         sz[a] = z1[a]
         sud[a] = ud1[a]
         szd[a] = zd1[a]
     if with_derivatives:
-        kudd = WS[WS_K1U]
-        kzdd = WS[WS_K1Z]
-        dudd = WS[WS_DUDD]
-        dzdd = WS[WS_DZDD]
-        A0 = DK[DK_A0]
-        DA = DK[DK_DA]
+        kudd = WV[WS_K1U]
+        kzdd = WV[WS_K1Z]
+        dudd = WV[WS_DUDD]
+        dzdd = WV[WS_DZDD]
+        A0 = DV[DK_A0]
+        DA = DV[DK_DA]
         for a in range(nv):
             kudd[a] = dudd[a]
             kzdd[a] = dzdd[a]
@@ -1862,22 +1863,22 @@ def _take_interval(nv, WS, DK, Yb, Vb, nm, with_derivatives):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _end_of_step(n, need_eval, gait_mode, span, WS, DK, deck, kind, Yb, PL, PD, act):
+def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act):
     """After a grid step: every walker's control work over it (the held force times its
     horizontal travel), then whether it stumbled (:func:`_stumble_reason`) or has left the
     deck (its COM and every foot in contact past the far end), marked in row WS_REMOVE.
     Returns the number of walkers marked."""
     om, xi, Mm, tab = deck
     nm = om.shape[0]
-    su = WS[WS_U]
-    sz = WS[WS_Z]
-    sud = WS[WS_UD]
-    szd = WS[WS_ZD]
-    fc_ = WS[WS_FC]
-    ugrid_ = WS[WS_UGRID]
-    awc_ = WS[WS_WCTRL]
-    awcd_ = WS[WS_WCTRL_DECK]
-    rm_ = WS[WS_REMOVE]
+    su = WV[WS_U]
+    sz = WV[WS_Z]
+    sud = WV[WS_UD]
+    szd = WV[WS_ZD]
+    fc_ = WV[WS_FC]
+    ugrid_ = WV[WS_UGRID]
+    awc_ = WV[WS_WCTRL]
+    awcd_ = WV[WS_WCTRL_DECK]
+    rm_ = WV[WS_REMOVE]
     bnd0 = _deck_bound(Yb, DK[DK_PHIMAX], nm)
     n_rm = 0
     for a in range(n):
@@ -1917,6 +1918,18 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, DK, deck, kind, Yb, PL, PD, 
     return n_rm
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _rows(A):
+    """The 54 rows of a work array (WS, DK) as a tuple of views, made once per _steps call
+    so that the time loop's blocks index a loop-invariant tuple instead of slicing their
+    rows anew in every step."""
+    return (A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8], A[9], A[10], A[11], A[12], A[13],
+            A[14], A[15], A[16], A[17], A[18], A[19], A[20], A[21], A[22], A[23], A[24],
+            A[25], A[26], A[27], A[28], A[29], A[30], A[31], A[32], A[33], A[34], A[35],
+            A[36], A[37], A[38], A[39], A[40], A[41], A[42], A[43], A[44], A[45], A[46],
+            A[47], A[48], A[49], A[50], A[51], A[52], A[53])
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
 def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, n):
     """Grid steps of run() with a fixed set of n walkers on the deck.
@@ -1938,6 +1951,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     WS, DK, PL, PT = _unowned(work[0]), _unowned(work[1]), _unowned(work[2]), _unowned(work[3])
     act, pos, wk, wkb, PF, IS = (_unowned(work[4]), _unowned(work[5]), _unowned(work[6]), _unowned(work[7]),
                                  _unowned(work[8]), _unowned(work[9]))
+    WV, DV = _rows(WS), _rows(DK)
     Yb, Vb, EVLOG, C = _unowned(Yb), _unowned(Vb), _unowned(EVLOG), _unowned(C)
     nm = deck[0].shape[0]
     N = PD.shape[1]
@@ -1984,7 +1998,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         npol = 0
         while True:
             if stats_pending and have_k1:
-                _grid_point(step, t, dt, n, paper, cont, span, WS, deck, Yb, Vb, DK, phi_st, ST, ring, rec,
+                _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec,
                             rec_every, rec_ped, PD, PI, pos, C)
                 stats_pending = False
             # ---- integrate [tt, tt + h] from its start: RK4 stages or Newmark
@@ -1999,15 +2013,15 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
             while True:
                 if need_init:
                     need_init = False
-                    _interval_start(rk4, h, n, nv, WS, DK, deck, Yb, Vb, PL, PT)
+                    _interval_start(rk4, h, n, nv, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
                     need_trial = not rk4
                 if need_trial:
                     need_trial = False
-                    _newmark_trial(h, n, WS, DK, Yb, Vb, nm)
-                _stage_state(stage, nv, WS, DK, Yb, Vb, nm)
-                _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, DK, deck, Yb, Vb, PL, PT)
+                    _newmark_trial(h, n, WS, WV, DK, DV, Yb, Vb, nm)
+                _stage_state(stage, nv, WS, WV, DK, DV, Yb, Vb, nm)
+                _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
                 if stage == STAGE_START:
-                    _first_stage(nv, WS, DK, nm)
+                    _first_stage(nv, WS, WV, DK, DV, nm)
                     have_k1 = True
                     if stats_pending:
                         break
@@ -2017,19 +2031,19 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                 if stage == STAGE_END:
                     break
                 if rk4:
-                    _rk4_walkers(stage, h, nv, WS)
+                    _rk4_walkers(stage, h, nv, WS, WV)
                     if stage < STAGE_4:
                         stage += 1
                         continue
                 else:
-                    dmax = _newmark_iterate(n, WS, DK, nm)
+                    dmax = _newmark_iterate(n, WS, WV, DK, DV, nm)
                     if not (dmax < 1e-10 or it_nm == 99):
                         it_nm += 1
                         need_trial = True
                         continue
                     if not dmax < 1e-10:
                         C[C_NEWTON_FAIL] += 1
-                    _newmark_end(h, n, WS, DK, Yb, Vb, nm)
+                    _newmark_end(h, n, WS, WV, DK, DV, Yb, Vb, nm)
                 if want_end:
                     stage = STAGE_END
                     continue
@@ -2038,12 +2052,12 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                 continue
             if job == _J_FULL:
                 # ---- events inside the interval ----
-                a_b, ev_b, best, gp_b, nrep, th_stop = _screen_events(tt, h, n, gait_mode, rep, cont, WS, DK, deck,
-                                                                      kind, span, Yb, Vb, PL, PT, PD, PI, act,
-                                                                      EVLOG, C, wk, wkb, PF)
+                a_b, ev_b, best, gp_b, nrep, th_stop = _screen_events(
+                    tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, span, Yb, Vb, PL, PT, PD, PI, act,
+                    EVLOG, C, wk, wkb, PF)
                 if th_stop >= 0.0:
                     # gait mode: the run stops at the walker's event
-                    _take_interval(n, WS, DK, Yb, Vb, 0, False)
+                    _take_interval(n, WS, WV, DK, DV, Yb, Vb, 0, False)
                     for i in range(nm):
                         Yb[i] = DK[DK_S1Y, i]
                         Vb[i] = DK[DK_S1V, i]
@@ -2057,7 +2071,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                         DK[DK_DA, i] += DK[DK_CA, i]
                 if a_b < 0:
                     # no event: accept the interval
-                    _take_interval(nv, WS, DK, Yb, Vb, nm, True)
+                    _take_interval(nv, WS, WV, DK, DV, Yb, Vb, nm, True)
                     need_eval = False
                     break
                 for i in range(nm):
@@ -2086,7 +2100,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                 C[C_ROOT_FAIL] += 1
             if diag:
                 C[NC] = max(C[NC], np.int64(min(abs(g_act), 1.0) * 1e18))
-            _take_interval(nv, WS, DK, Yb, Vb, nm, False)
+            _take_interval(nv, WS, WV, DK, DV, Yb, Vb, nm, False)
             tt += hc
             h_left -= hc
             C[C_EVENTS_LOCATED] += 1
@@ -2102,7 +2116,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         if C[C_STOP] != 0:
             break
         # ---- end-of-step checks: control work, stumbles, leaving the deck ----
-        n_rm = _end_of_step(n, need_eval, gait_mode, span, WS, DK, deck, kind, Yb, PL, PD, act)
+        n_rm = _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act)
         if n_rm > 0:
             IS[IS_N_REMOVE] = n_rm
             break

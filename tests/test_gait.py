@@ -122,7 +122,7 @@ def test_events_are_located_inside_the_step(which, base_walk, rigid_walk, paper_
     dt = ds.attrs["solver_dt_s"]
     t = ds.time.values
     kind = ds.event_kind.values
-    et, ex, el = ds.event_time.values, ds.event_x.values, ds.event_leg.values
+    et, ex = ds.event_time.values, ds.event_x.values
     tdto = (kind == EventKind.TOUCH_DOWN) | (kind == EventKind.TOE_OFF)
     assert tdto.sum() > 100
     # not on the grid: snapping would put every event exactly on a multiple of dt

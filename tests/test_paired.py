@@ -11,7 +11,7 @@ from hsi_crowd.arrivals import ExplicitArrivals, PoissonArrivals
 from hsi_crowd.bridge import SimplySupportedBeam, TabulatedModes, paper_bridge
 from hsi_crowd.crowd_sim import crowd_footfalls, draw_crowd, simulate_crowd, simulate_crowd_statistics
 from hsi_crowd.moving_force import HarmonicLoad, harmonic_load_from_walk, harmonic_moving_load, modal_response
-from hsi_crowd.paired import (FOOTFALL_TD, NO_PAIRED_MODELS, PairedModels, footfalls_exact, harmonic_amplitudes,
+from hsi_crowd.paired import (NO_PAIRED_MODELS, PairedModels, footfalls_exact, harmonic_amplitudes,
                               paired_seed, paired_statistics)
 from hsi_crowd.pedestrian import PAPER_WALKER
 from hsi_crowd.population import LITERATURE_POPULATION, PAPER_PEDESTRIAN_POPULATION
