@@ -28,9 +28,9 @@ from numba import njit
 # ----------------------------------------------------------------------------------
 # Section 1: layout
 # ----------------------------------------------------------------------------------
-# rows of the station statistics (the coupled kernel's ST_* rows, same meanings)
-ST_MAXW, ST_MAXA, ST_SUMW2, ST_SUMA2, ST_MAXRMS, ST_RINGSUM, ST_N = range(7)
-NST = 7
+# rows of the station statistics and their update: the coupled kernel's own (absolute
+# import: kernel copies load from files)
+from hsi_crowd._kernel import NST, _station_sample, _station_window  # noqa: E402
 # mode-shape kinds (= hsi_crowd.bridge.SHAPE_SINE / SHAPE_TABLE)
 SHAPE_SINE, SHAPE_TABLE = 0, 1
 # columns of the harmonic walkers' parameter array
@@ -237,36 +237,12 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
             Y[i] = y
             A[i] = q[i, n] / Mm[i] - 2.0 * xi[i] * om[i] * v - om[i] * om[i] * y
         for s in range(nst):
-            ws = 0.0
-            acc = 0.0
-            for i in range(nm):
-                ws += phi_st[s, i] * Y[i]
-                acc += phi_st[s, i] * A[i]
-            if abs(ws) > ST[ST_MAXW, s]:
-                ST[ST_MAXW, s] = abs(ws)
-            if abs(acc) > ST[ST_MAXA, s]:
-                ST[ST_MAXA, s] = abs(acc)
-            ST[ST_SUMW2, s] += ws * ws
-            ST[ST_SUMA2, s] += acc * acc
-            ST[ST_N, s] += 1.0
-            if nwin > 0:
-                ST[ST_RINGSUM, s] += acc * acc - ring[ir, s]
-                ring[ir, s] = acc * acc
+            ws, acc = _station_sample(ST, ring, ir, s, nwin, phi_st, Y, A, nm)
             if record:
                 rec[n, 2 * s] = ws
                 rec[n, 2 * s + 1] = acc
         if nwin > 0:
             ir = ir + 1 if ir + 1 < nwin else 0
             nring += 1
-            if ir == 0:
-                for s in range(nst):
-                    tot = 0.0
-                    for k in range(nwin):
-                        tot += ring[k, s]
-                    ST[ST_RINGSUM, s] = tot
-            if nring >= nwin:
-                for s in range(nst):
-                    r = math.sqrt(max(ST[ST_RINGSUM, s], 0.0) / nwin)
-                    if r > ST[ST_MAXRMS, s]:
-                        ST[ST_MAXRMS, s] = r
+            _station_window(ST, ring, ir, nring, nwin, nst)
     return nring

@@ -573,6 +573,50 @@ def _log_event(EVLOG, C, t, j, kind, x, slot):
         C[C_EV_LOST] += 1
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _station_sample(ST, ring, ir, s, nwin, phi_st, Y, A, nm):
+    """One grid sample of station s: w and a from the modal displacements Y and
+    accelerations A, their peaks and sums of squares, the sample count, and a^2 into
+    slot ir of the running-RMS ring (nwin > 0). Returns (w, a). Shared by the coupled
+    kernel and the deck-alone kernel (hsi_crowd._deck_kernel), so that the HSI and the
+    paired models' statistics are one computation."""
+    w = 0.0
+    acc = 0.0
+    for i in range(nm):
+        w += phi_st[s, i] * Y[i]
+        acc += phi_st[s, i] * A[i]
+    if abs(w) > ST[ST_MAXW, s]:
+        ST[ST_MAXW, s] = abs(w)
+    if abs(acc) > ST[ST_MAXA, s]:
+        ST[ST_MAXA, s] = abs(acc)
+    ST[ST_SUMW2, s] += w * w
+    ST[ST_SUMA2, s] += acc * acc
+    ST[ST_N, s] += 1.0
+    if nwin > 0:
+        ST[ST_RINGSUM, s] += acc * acc - ring[ir, s]
+        ring[ir, s] = acc * acc
+    return w, acc
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _station_window(ST, ring, ir, nring, nwin, nst):
+    """After a sample of every station, with the ring advanced to slot ir and nring
+    samples taken: the exact re-summation once per window (ir back at 0: keeps the
+    running sum free of drift) and, from the first full window on, the largest running
+    RMS."""
+    if ir == 0:
+        for s in range(nst):
+            tot = 0.0
+            for q in range(nwin):
+                tot += ring[q, s]
+            ST[ST_RINGSUM, s] = tot
+    if nring >= nwin:
+        for s in range(nst):
+            r = math.sqrt(max(ST[ST_RINGSUM, s], 0.0) / nwin)
+            if r > ST[ST_MAXRMS, s]:
+                ST[ST_MAXRMS, s] = r
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _modal_sum(F, a, Y, nm):
     """sum_i F[i, a] Y[i] (cached shapes of one foot times modal values)."""
@@ -1231,28 +1275,10 @@ def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV,
             if grf > agrf_[a]:
                 agrf_[a] = grf
     # deck response at stations
-    ndeck = 0
-    for a in range(n):
-        if su[a] >= 0.0 and su[a] <= span:
-            ndeck += 1
     ir = C[C_RING]
     rec_now = step % rec_every == 0
     for s in range(nst):
-        w = 0.0
-        acc = 0.0
-        for i in range(nm):
-            w += phi_st[s, i] * Yb[i]
-            acc += phi_st[s, i] * A0[i]
-        if abs(w) > ST[ST_MAXW, s]:
-            ST[ST_MAXW, s] = abs(w)
-        if abs(acc) > ST[ST_MAXA, s]:
-            ST[ST_MAXA, s] = abs(acc)
-        ST[ST_SUMW2, s] += w * w
-        ST[ST_SUMA2, s] += acc * acc
-        ST[ST_N, s] += 1.0
-        if nwin > 0:
-            ST[ST_RINGSUM, s] += acc * acc - ring[ir, s]
-            ring[ir, s] = acc * acc
+        w, acc = _station_sample(ST, ring, ir, s, nwin, phi_st, Yb, A0, nm)
         if rec_now:
             nr = C[C_NREC]
             if nr < n_rec_max:
@@ -1261,21 +1287,14 @@ def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV,
     if nwin > 0:
         C[C_RING] = ir + 1 if ir + 1 < nwin else 0
         C[C_NRING] += 1
-        if C[C_RING] == 0:
-            # exact re-summation once per window keeps the running sum free of drift
-            for s in range(nst):
-                tot = 0.0
-                for q in range(nwin):
-                    tot += ring[q, s]
-                ST[ST_RINGSUM, s] = tot
-        if C[C_NRING] >= nwin:
-            for s in range(nst):
-                r = math.sqrt(max(ST[ST_RINGSUM, s], 0.0) / nwin)
-                if r > ST[ST_MAXRMS, s]:
-                    ST[ST_MAXRMS, s] = r
+        _station_window(ST, ring, C[C_RING], C[C_NRING], nwin, nst)
     if rec_now:
         nr = C[C_NREC]
         if nr < n_rec_max:
+            ndeck = 0
+            for a in range(n):
+                if su[a] >= 0.0 and su[a] <= span:
+                    ndeck += 1
             REC_T[nr] = t
             REC_N[nr] = ndeck
             for i in range(nm):
@@ -1402,71 +1421,36 @@ def _interval_start(rk4, h, n, nv, WS, WV, DK, DV, deck, Yb, Vb, PL, PT):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _newmark_trial(h, n, WS, WV, DK, DV, Yb, Vb, nm):
-    """The state at the end of a Newmark interval from the iterated accelerations (average
-    acceleration: gamma 1/2, beta 1/4) into the stage rows, to be evaluated."""
-    su = WV[WS_U]
-    sz = WV[WS_Z]
-    sud = WV[WS_UD]
-    szd = WV[WS_ZD]
-    kudd = WV[WS_K1U]
-    kzdd = WV[WS_K1Z]
-    ap0 = WV[WS_NMA_U]
-    ap1 = WV[WS_NMA_Z]
-    eu = WV[WS_SU]
-    ez = WV[WS_SZ]
-    eud = WV[WS_SUD]
-    ezd = WV[WS_SZD]
-    A0 = DV[DK_A0]
-    ab = DV[DK_NMA]
-    SY = DV[DK_SY]
-    SV = DV[DK_SV]
-    hh = 0.25 * h * h
-    for a in range(n):
-        eu[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
-        ez[a] = sz[a] + h * szd[a] + hh * (kzdd[a] + ap1[a])
-        eud[a] = sud[a] + 0.5 * h * (kudd[a] + ap0[a])
-        ezd[a] = szd[a] + 0.5 * h * (kzdd[a] + ap1[a])
-    for i in range(nm):
-        SY[i] = Yb[i] + h * Vb[i] + hh * (A0[i] + ab[i])
-        SV[i] = Vb[i] + 0.5 * h * (A0[i] + ab[i])
+def _walker_state(WV, r):
+    """The four rows (u, z, u', z') of a walker state starting at row r of WS, as views."""
+    return WV[r], WV[r + 1], WV[r + 2], WV[r + 3]
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _stage_state(stage, nv, WS, WV, DK, DV, Yb, Vb, nm):
+def _copy_state(src, dst, nv, sy, sv, ty, tv, nm):
+    """One state into another: the walkers' (u, z, u', z') rows src -> dst (slots < nv) and
+    the modes' displacements and velocities (sy, sv) -> (ty, tv)."""
+    su, sz, sud, szd = src
+    du, dz, dud, dzd = dst
+    for a in range(nv):
+        du[a] = su[a]
+        dz[a] = sz[a]
+        dud[a] = sud[a]
+        dzd[a] = szd[a]
+    for i in range(nm):
+        ty[i] = sy[i]
+        tv[i] = sv[i]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _stage_state(stage, nv, WV, DV, Yb, Vb, nm):
     """The state the stage is evaluated at, where it is not already in the stage rows:
     the interval's start (first stage) or its end (the end derivatives)."""
     if stage == STAGE_START:
-        r_u, r_z, r_ud, r_zd = WS_U, WS_Z, WS_UD, WS_ZD
+        _copy_state(_walker_state(WV, WS_U), _walker_state(WV, WS_SU), nv, Yb, Vb, DV[DK_SY], DV[DK_SV], nm)
     elif stage == STAGE_END:
-        r_u, r_z, r_ud, r_zd = WS_U1, WS_Z1, WS_UD1, WS_ZD1
-    else:
-        return
-    eu = WV[WS_SU]
-    ez = WV[WS_SZ]
-    eud = WV[WS_SUD]
-    ezd = WV[WS_SZD]
-    fu = WS[r_u]
-    fz = WS[r_z]
-    fud = WS[r_ud]
-    fzd = WS[r_zd]
-    for a in range(nv):
-        eu[a] = fu[a]
-        ez[a] = fz[a]
-        eud[a] = fud[a]
-        ezd[a] = fzd[a]
-    SY = DV[DK_SY]
-    SV = DV[DK_SV]
-    if stage == STAGE_START:
-        for i in range(nm):
-            SY[i] = Yb[i]
-            SV[i] = Vb[i]
-    else:
-        Y1 = DV[DK_Y1]
-        V1 = DV[DK_V1]
-        for i in range(nm):
-            SY[i] = Y1[i]
-            SV[i] = V1[i]
+        _copy_state(_walker_state(WV, WS_U1), _walker_state(WV, WS_SU), nv, DV[DK_Y1], DV[DK_V1], DV[DK_SY],
+                    DV[DK_SV], nm)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_SUM)
@@ -1725,8 +1709,11 @@ def _newmark_iterate(n, WS, WV, DK, DV, nm):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _newmark_end(h, n, WS, WV, DK, DV, Yb, Vb, nm):
-    """The Newmark end state from the converged accelerations."""
+def _newmark_state(h, n, WV, DV, Yb, Vb, nm, into_stage):
+    """The state at the end of a Newmark interval (average acceleration: gamma 1/2,
+    beta 1/4) from the accelerations in rows WS_NMA_U, WS_NMA_Z and DK_NMA: into the stage
+    rows to be evaluated while iterating (into_stage), or as the interval's end state once
+    converged."""
     su = WV[WS_U]
     sz = WV[WS_Z]
     sud = WV[WS_UD]
@@ -1735,14 +1722,14 @@ def _newmark_end(h, n, WS, WV, DK, DV, Yb, Vb, nm):
     kzdd = WV[WS_K1Z]
     ap0 = WV[WS_NMA_U]
     ap1 = WV[WS_NMA_Z]
-    u1 = WV[WS_U1]
-    z1 = WV[WS_Z1]
-    ud1 = WV[WS_UD1]
-    zd1 = WV[WS_ZD1]
     A0 = DV[DK_A0]
     ab = DV[DK_NMA]
-    Y1 = DV[DK_Y1]
-    V1 = DV[DK_V1]
+    if into_stage:
+        u1, z1, ud1, zd1 = WV[WS_SU], WV[WS_SZ], WV[WS_SUD], WV[WS_SZD]
+        Y1, V1 = DV[DK_SY], DV[DK_SV]
+    else:
+        u1, z1, ud1, zd1 = WV[WS_U1], WV[WS_Z1], WV[WS_UD1], WV[WS_ZD1]
+        Y1, V1 = DV[DK_Y1], DV[DK_V1]
     hh = 0.25 * h * h
     for a in range(n):
         u1[a] = su[a] + h * sud[a] + hh * (kudd[a] + ap0[a])
@@ -1824,24 +1811,10 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _take_interval(nv, WS, WV, DK, DV, Yb, Vb, nm, with_derivatives):
+def _take_interval(nv, WV, DV, Yb, Vb, nm, with_derivatives):
     """The interval's end state becomes the start of what follows (with the end
     derivatives as the next first stage when the interval was a whole one)."""
-    su = WV[WS_U]
-    sz = WV[WS_Z]
-    sud = WV[WS_UD]
-    szd = WV[WS_ZD]
-    u1 = WV[WS_U1]
-    z1 = WV[WS_Z1]
-    ud1 = WV[WS_UD1]
-    zd1 = WV[WS_ZD1]
-    Y1 = DV[DK_Y1]
-    V1 = DV[DK_V1]
-    for a in range(nv):
-        su[a] = u1[a]
-        sz[a] = z1[a]
-        sud[a] = ud1[a]
-        szd[a] = zd1[a]
+    _copy_state(_walker_state(WV, WS_U1), _walker_state(WV, WS_U), nv, DV[DK_Y1], DV[DK_V1], Yb, Vb, nm)
     if with_derivatives:
         kudd = WV[WS_K1U]
         kzdd = WV[WS_K1Z]
@@ -1853,13 +1826,7 @@ def _take_interval(nv, WS, WV, DK, DV, Yb, Vb, nm, with_derivatives):
             kudd[a] = dudd[a]
             kzdd[a] = dzdd[a]
         for i in range(nm):
-            Yb[i] = Y1[i]
-            Vb[i] = V1[i]
             A0[i] = DA[i]
-    else:
-        for i in range(nm):
-            Yb[i] = Y1[i]
-            Vb[i] = V1[i]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -2017,8 +1984,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                     need_trial = not rk4
                 if need_trial:
                     need_trial = False
-                    _newmark_trial(h, n, WS, WV, DK, DV, Yb, Vb, nm)
-                _stage_state(stage, nv, WS, WV, DK, DV, Yb, Vb, nm)
+                    _newmark_state(h, n, WV, DV, Yb, Vb, nm, True)
+                _stage_state(stage, nv, WV, DV, Yb, Vb, nm)
                 _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
                 if stage == STAGE_START:
                     _first_stage(nv, WS, WV, DK, DV, nm)
@@ -2043,7 +2010,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                         continue
                     if not dmax < 1e-10:
                         C[C_NEWTON_FAIL] += 1
-                    _newmark_end(h, n, WS, WV, DK, DV, Yb, Vb, nm)
+                    _newmark_state(h, n, WV, DV, Yb, Vb, nm, False)
                 if want_end:
                     stage = STAGE_END
                     continue
@@ -2057,7 +2024,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                     EVLOG, C, wk, wkb, PF)
                 if th_stop >= 0.0:
                     # gait mode: the run stops at the walker's event
-                    _take_interval(n, WS, WV, DK, DV, Yb, Vb, 0, False)
+                    _take_interval(n, WV, DV, Yb, Vb, 0, False)
                     for i in range(nm):
                         Yb[i] = DK[DK_S1Y, i]
                         Vb[i] = DK[DK_S1V, i]
@@ -2071,7 +2038,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                         DK[DK_DA, i] += DK[DK_CA, i]
                 if a_b < 0:
                     # no event: accept the interval
-                    _take_interval(nv, WS, WV, DK, DV, Yb, Vb, nm, True)
+                    _take_interval(nv, WV, DV, Yb, Vb, nm, True)
                     need_eval = False
                     break
                 for i in range(nm):
@@ -2100,7 +2067,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                 C[C_ROOT_FAIL] += 1
             if diag:
                 C[NC] = max(C[NC], np.int64(min(abs(g_act), 1.0) * 1e18))
-            _take_interval(nv, WS, WV, DK, DV, Yb, Vb, nm, False)
+            _take_interval(nv, WV, DV, Yb, Vb, nm, False)
             tt += hc
             h_left -= hc
             C[C_EVENTS_LOCATED] += 1
@@ -2185,7 +2152,7 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
     wk = np.zeros(16)
     wkb = np.zeros(16)
     PF = np.zeros((2, 4))
-    IS = np.zeros(4, np.int64)
+    IS = np.zeros(NIS, np.int64)
     scratch = np.zeros(nmp)
     work = (WS, DK, PL, PT, act, pos, wk, wkb, PF, IS)
     for i in range(nmp):
@@ -2349,7 +2316,7 @@ def apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
     PD[P_Z0, 0] = z0
     PD[P_UD0, 0] = ud0
     PHI = np.zeros((2, 0, 1))
-    X = np.zeros((4, 1))
+    X = np.zeros((NX, 1))
     e0 = np.zeros(0)
     tab = np.zeros((0, 2))
     phi_st = np.zeros((0, 0))
@@ -2447,7 +2414,7 @@ def footfall(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n_td, T_guess, F, out
     PD[P_Z0, 0] = z0
     PD[P_UD0, 0] = ud0
     PHI = np.zeros((2, 0, 1))
-    X = np.zeros((4, 1))
+    X = np.zeros((NX, 1))
     e0 = np.zeros(0)
     tab = np.zeros((0, 2))
     phi_st = np.zeros((0, 0))

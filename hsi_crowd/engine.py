@@ -88,7 +88,7 @@ _GAIT = {K.GR_Z0: "apex_height", K.GR_SLOPE: "stability_slope", K.GR_STEP_TIME: 
          K.GR_T_TO: "to_time"}
 GAIT_DTYPE = np.dtype([(_GAIT[i], np.float64) for i in range(K.NGR)])
 # (sizes of the result rows, read once: benchmarks route the engine to other kernel builds)
-_NAM, _NFF = K.NAM, K.NFF
+_NAM, _NFF, _NX = K.NAM, K.NFF, K.NX
 GAIT_STABLE, GAIT_NONE, GAIT_UNSTABLE = K.GAIT_OK, K.GAIT_NONE, K.GAIT_UNSTABLE
 _APEX = {K.AM_Z: "apex_height", K.AM_ZD: "z_velocity", K.AM_UD: "speed", K.AM_STEP_TIME: "step_time",
          K.AM_STEP_LENGTH: "step_length", K.AM_T_TD: "td_time", K.AM_T_TO: "to_time", K.AM_STATUS: "status",
@@ -323,7 +323,7 @@ def run_walkers(walkers: Walkers, bridge, span: float, solver: SolverSettings,
     x0 = walkers.start_x(solver.approach_steps)
     PD, PI = _pack(walkers, x0, K_)
     PHI = np.zeros((2, nm, max(n, 1)))
-    X = np.zeros((4, max(n, 1)))
+    X = np.zeros((_NX, max(n, 1)))
     Y = np.zeros(nm)
     V = np.zeros(nm)
     stations = np.atleast_1d(np.asarray(stations, float))
@@ -364,9 +364,6 @@ def run_walkers(walkers: Walkers, bridge, span: float, solver: SolverSettings,
     run_seconds = time.perf_counter() - t0
     nr = int(C[K_.C_NREC])
     ne = int(C[K_.C_NEV])
-    # runs shorter than the RMS window: the RMS over what there is
-    if nst and C[K_.C_NRING] < nwin and C[K_.C_NRING] > 0:
-        ST[K_.ST_MAXRMS] = np.sqrt(ST[K_.ST_RINGSUM] / C[K_.C_NRING])
     records = Records(time=rec_t[:nr], displacement=rec_st[:nr, 0:2 * nst:2], acceleration=rec_st[:nr, 1:2 * nst:2],
                       n_on_deck=rec_n[:nr], modal_displacement=rec_yv[:nr, :nm],
                       modal_velocity=rec_yv[:nr, nm:2 * nm], modal_acceleration=rec_yv[:nr, 2 * nm:],
@@ -382,8 +379,8 @@ def run_walkers(walkers: Walkers, bridge, span: float, solver: SolverSettings,
                         max_event_residual=float(C[K_.NC]) * 1e-18 if diag else math.nan,
                         polish_substeps=int(C[K_.NC + 1]) if diag else -1)
     return Run(t_end=float(t_end), n_steps=int(C[K_.C_STEPS]), n_modes=nm, outcomes=_outcomes(PD, PI, X[:, :n], K_),
-               stations=station_statistics(ST, K_), counters=counters, events=events, records=records,
-               modal_displacement=Y, modal_velocity=V, run_seconds=run_seconds)
+               stations=station_statistics(ST, int(C[K_.C_NRING]), nwin, K_), counters=counters, events=events,
+               records=records, modal_displacement=Y, modal_velocity=V, run_seconds=run_seconds)
 
 
 def _outcomes(PD, PI, X, Kx=K) -> WalkerOutcomes:
@@ -407,10 +404,16 @@ def _outcomes(PD, PI, X, Kx=K) -> WalkerOutcomes:
         final_state=X.T.copy())
 
 
-def station_statistics(ST, Kx=K) -> dict:
-    """Peak, maximum 1 s running RMS and RMS of acceleration, peak and RMS displacement per station."""
+def station_statistics(ST, nring, nwin, Kx=K) -> dict:
+    """Peak, maximum 1 s running RMS and RMS of acceleration, peak and RMS displacement per
+    station, from the kernels' rows ST after ``nring`` samples of a ``nwin``-sample window
+    (a run shorter than the window: the RMS over the samples there are)."""
     nsamp = np.maximum(ST[Kx.ST_N], 1.0)
-    return {"peak_acceleration": ST[Kx.ST_MAXA].copy(), "max_1s_rms_acceleration": ST[Kx.ST_MAXRMS].copy(),
+    if 0 < nring < nwin:
+        max_rms = np.sqrt(ST[Kx.ST_RINGSUM] / nring)
+    else:
+        max_rms = ST[Kx.ST_MAXRMS].copy()
+    return {"peak_acceleration": ST[Kx.ST_MAXA].copy(), "max_1s_rms_acceleration": max_rms,
             "rms_acceleration": np.sqrt(ST[Kx.ST_SUMA2] / nsamp), "peak_displacement": ST[Kx.ST_MAXW].copy(),
             "rms_displacement": np.sqrt(ST[Kx.ST_SUMW2] / nsamp)}
 
@@ -460,9 +463,7 @@ def deck_response(q, dt, om, xi, Mm, phi_st, nwin, time_series=False):
     with the running RMS over ``nwin`` samples; the stations' (n_samples, 2 n_stations)
     displacements and accelerations interleaved if ``time_series``, else None)."""
     nst = phi_st.shape[0]
-    ST = np.zeros((DKL.NST, nst))
+    ST = np.zeros((K.NST, nst))  # the coupled kernel's rows: the deck kernel shares its statistics
     rec = np.zeros((q.shape[1] if time_series else 0, 2 * nst))
     nring = DKL.modal_statistics(q, float(dt), om, xi, Mm, phi_st, int(nwin), ST, rec)
-    if 0 < nring < nwin:  # runs shorter than the RMS window: the RMS over what there is
-        ST[DKL.ST_MAXRMS] = np.sqrt(ST[DKL.ST_RINGSUM] / nring)
-    return station_statistics(ST, DKL), (rec if time_series else None)
+    return station_statistics(ST, nring, nwin), (rec if time_series else None)
