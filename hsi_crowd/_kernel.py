@@ -1628,8 +1628,9 @@ def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, de
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _first_stage(nv, WS, WV, DK, DV, nm):
-    """The evaluation at the interval's start becomes its first stage."""
+def _first_stage(nv, WV, DV, nm):
+    """The evaluation at the interval's start (or the end of a whole interval, for the
+    next one) becomes the first stage."""
     kudd = WV[WS_K1U]
     kzdd = WV[WS_K1Z]
     dudd = WV[WS_DUDD]
@@ -1816,17 +1817,7 @@ def _take_interval(nv, WV, DV, Yb, Vb, nm, with_derivatives):
     derivatives as the next first stage when the interval was a whole one)."""
     _copy_state(_walker_state(WV, WS_U1), _walker_state(WV, WS_U), nv, DV[DK_Y1], DV[DK_V1], Yb, Vb, nm)
     if with_derivatives:
-        kudd = WV[WS_K1U]
-        kzdd = WV[WS_K1Z]
-        dudd = WV[WS_DUDD]
-        dzdd = WV[WS_DZDD]
-        A0 = DV[DK_A0]
-        DA = DV[DK_DA]
-        for a in range(nv):
-            kudd[a] = dudd[a]
-            kzdd[a] = dzdd[a]
-        for i in range(nm):
-            A0[i] = DA[i]
+        _first_stage(nv, WV, DV, nm)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -1988,7 +1979,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                 _stage_state(stage, nv, WV, DV, Yb, Vb, nm)
                 _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
                 if stage == STAGE_START:
-                    _first_stage(nv, WS, WV, DK, DV, nm)
+                    _first_stage(nv, WV, DV, nm)
                     have_k1 = True
                     if stats_pending:
                         break
