@@ -66,7 +66,14 @@ simple loops over the walkers that LLVM vectorises (both legs branch-free throug
 a double-support weight, the feet's mode shapes cached at touch-down, at most four
 arrays written per loop so that the runtime alias checks stay few, and those
 checks are hoisted to the entry of :func:`_steps`); below ``_NVEC`` walkers a
-fused scalar loop is used instead. No array is passed to a non-inlined function in
+fused scalar loop is used instead. In repair mode the slots are ordered by support
+(:func:`_partition` on entry of :func:`_steps`, :func:`_keep_split` after repaired
+events): the walkers in double support first, and the slots from a boundary fixed for the
+whole call (so that those alias checks stay hoisted) hold walkers in single support only,
+which take the stance leg alone. The order of the slots enters only the sums over them
+(the modal loads, the repairs' deck corrections): a crowd's results then differ from
+those of another slot order at the rounding level (1.8e-13 relative at most over 10
+Setra class III realizations). No array is passed to a non-inlined function in
 the time loop except at events. Every jitted function that passes arrays on to another
 one (or uses one last inside a branch) pays an atomic increment and decrement of each
 array's reference count per call; the helpers called in loops (the event function
@@ -415,6 +422,31 @@ def _legs_crowd(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden)
     return _legs_body(u, z, ud, zd, xl, wl, wdl, xt, wt, wdt, k, l0, c, ds, ltd, iden)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _stance_leg_body(u, z, ud, zd, xl, wl, wdl, k, l0, c):
+    """The stance leg of a walker in single support: :func:`_legs_body` with ds = 0,
+    written for that case (there the trailing leg's terms are exact zeros and the damper
+    share alpha is exactly 1), for the crowd's single-support slots. Returns
+    (Fx, P_lead, L_lead, P_diss, P_deck, spring energy); Fz = P_lead."""
+    rx = u - xl
+    rz = z - wl
+    L = math.sqrt(rx * rx + rz * rz)
+    iL = 1.0 / L
+    ex = rx * iL
+    ez = rz * iL
+    Ld = ex * ud + ez * (zd - wdl)
+    dl = l0 - L
+    Fl = k * dl - c * Ld
+    plz = Fl * ez
+    return Fl * ex, plz, L, c * Ld * Ld, plz * wdl, 0.5 * k * (dl * dl)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
+def _stance_leg_crowd(u, z, ud, zd, xl, wl, wdl, k, l0, c):
+    """:func:`_stance_leg_body` with FMA contraction (crowds only, as _legs_crowd)."""
+    return _stance_leg_body(u, z, ud, zd, xl, wl, wdl, k, l0, c)
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
 def _f_continuous(pdiss, pdeck, ud):
     """Continuous-time control force (the dt -> 0 limit of paper eq. 5): the power the
@@ -627,6 +659,7 @@ def _modal_sum(F, a, Y, nm):
     return w
 
 
+_SPLIT_SLACK = 4  # single-support slots kept below the split for walkers touching down
 _NVEC = 4  # walkers on the deck from which the stage evaluation takes the vectorised path
 _EV_TOL = 1e-11  # [m] event residual above which the substep is polished by Newton steps
 _J_FULL, _J_SUB = 1, 2  # jobs of the interval loop: whole remaining step / substep to an event
@@ -1490,16 +1523,110 @@ def _slot_loads(Q, fl, ft, PL, PT, nm, nv):
         Q[i] = -q
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _partition(n, WS, PL, PT, act, pos):
+    """Order the slots a < n by support: the walkers in double support first (a
+    two-pointer partition swapping every row of WS, the feet's mode shapes and the slot
+    maps of the walkers moved). Returns their number. The crowd's evaluation then takes
+    the walkers in single support, about 70 % of a crowd, through the stance leg alone.
+
+    Called at the entry of :func:`_steps` (crowds in repair mode), not inlined; the arrays
+    are _steps' unowned views, so the call counts no references."""
+    i = 0
+    j = n - 1
+    while True:
+        while i <= j and WS[WS_DS, i] != 0.0:
+            i += 1
+        while i <= j and WS[WS_DS, j] == 0.0:
+            j -= 1
+        if i >= j:
+            return i
+        _swap_slots(i, j, WS, PL, PT, act, pos)
+        i += 1
+        j -= 1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _swap_slots(i, j, WS, PL, PT, act, pos):
+    """Exchange slots i and j: every row of WS, the feet's mode shapes, the slot maps."""
+    for r in range(NWS):
+        x = WS[r, i]
+        WS[r, i] = WS[r, j]
+        WS[r, j] = x
+    for r in range(PL.shape[0]):
+        x = PL[r, i]
+        PL[r, i] = PL[r, j]
+        PL[r, j] = x
+        x = PT[r, i]
+        PT[r, i] = PT[r, j]
+        PT[r, j] = x
+    wi = act[i]
+    wj = act[j]
+    act[i] = wj
+    act[j] = wi
+    pos[wj] = i
+    pos[wi] = j
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _keep_split(nd, n, WS, PL, PT, act, pos):
+    """After repaired events: move every walker that touched down in a single-support slot
+    (a >= nd) to a slot below nd whose walker is in single support. Returns False if there
+    was none left (the caller then returns to run(), which partitions again). The boundary
+    nd itself stays: the vectorised loops' bounds, and with them their runtime alias
+    checks, are then invariant over the whole of _steps, which LLVM hoists out of the time
+    loop (a boundary moved inside the loop made crowds 0.5-0.7x slower)."""
+    b = 0
+    top = min(nd, n)
+    for a in range(nd, n):
+        if WS[WS_DS, a] == 0.0:
+            continue
+        while b < top and WS[WS_DS, b] != 0.0:
+            b += 1
+        if b == top:
+            return False
+        _swap_slots(a, b, WS, PL, PT, act, pos)
+        b += 1
+    return True
+
+
 @njit(cache=True, nogil=True, inline="always")
-def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT):
-    """Evaluation of the whole system at the stage rows (walkers' SU..SZD, deck's SY, SV):
-    the deck under every foot, both legs of every walker (branch-free, ds = 1 in double
-    support), its accelerations and leg loads; the modal loads and the deck's
-    accelerations; RK4's end-state accumulation and next stage of the modes (stages 2-4);
-    at the ends of an interval also the leg lengths, spring energy and continuous control
-    force. The deck's stage accelerations are kept for the per-walker repair."""
-    om, xi, Mm, tab = deck
-    nm = om.shape[0]
+def _double_end(nd, nv):
+    """The end of the slots evaluated with both legs: nd rounded up to a multiple of 8 (so
+    that no walker falls into a vector loop's scalar remainder), at most nv."""
+    return min(((nd + 7) // 8) * 8, nv)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _slot_ranges(n, rep, WS, PL, PT, act, pos):
+    """The slot ranges of a call of _steps with n walkers: (nv, nd). Vectorised loops run
+    over nv >= n slots (a multiple of 8), so that no walker falls into the scalar
+    remainder of a vector loop; the extra slots hold copies of slot 0 with no mode shapes
+    and are never read back (loads on the deck, events, statistics and checks run over
+    the n walkers only). In repair mode the walkers in double support come first and the
+    slots from nd on (all in single support) take the stance leg alone; else nd = nv."""
+    nv = n
+    nd = n
+    if n >= _NVEC:
+        nv = min(((n + 7) // 8) * 8, WS.shape[1])
+        nd = nv
+        if rep:
+            nd = _double_end(_partition(n, WS, PL, PT, act, pos) + _SPLIT_SLACK, nv)
+        for r in range(NWS):
+            for a in range(n, nv):
+                WS[r, a] = WS[r, 0]
+        for i in range(PL.shape[0]):
+            for a in range(n, nv):
+                PL[i, a] = 0.0
+                PT[i, a] = 0.0
+    return nv, nd
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _evaluate_crowd(stage, stats_pending, n, nv, nd, cont, WV, DV, PL, PT, nm):
+    """:func:`_evaluate`'s walkers for a crowd (n >= _NVEC): vectorised loops over the
+    slots, both legs over [0, nd), the stance leg alone over [nd, nv) (single support);
+    the modal loads into Q."""
     eu = WV[WS_SU]
     ez = WV[WS_SZ]
     eud = WV[WS_SUD]
@@ -1528,75 +1655,153 @@ def _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, de
     fc_ = WV[WS_FC]
     SY = DV[DK_SY]
     SV = DV[DK_SV]
+    Q = DV[DK_Q]
+    # slots [0, nd) hold the walkers in double support (and a few in single, to round
+    # nd to a vector), [nd, nv) walkers in single support: their stance leg alone.
+    # Those loops count in unsigned integers: a signed index from nd (of unknown sign)
+    # carries Numba's negative-index wraparound, which stopped the vectoriser (and views
+    # starting at nd, taken at every evaluation, cost more than the stance leg saved)
+    und = np.uint64(nd)
+    unv = np.uint64(nv)
+    if nm > 0:
+        y = SY[0]
+        v = SV[0]
+        for a in range(nd):
+            p = PL[0, a]
+            q = PT[0, a]
+            wl_[a] = p * y
+            wdl_[a] = p * v
+            wt_[a] = q * y
+            wdt_[a] = q * v
+        for b in range(und, unv):
+            p = PL[0, b]
+            wl_[b] = p * y
+            wdl_[b] = p * v
+        for i in range(1, nm):
+            y = SY[i]
+            v = SV[i]
+            for a in range(nd):
+                p = PL[i, a]
+                q = PT[i, a]
+                wl_[a] += p * y
+                wdl_[a] += p * v
+                wt_[a] += q * y
+                wdt_[a] += q * v
+            for b in range(und, unv):
+                p = PL[i, b]
+                wl_[b] += p * y
+                wdl_[b] += p * v
+    else:
+        for a in range(nv):
+            wl_[a] = 0.0
+            wdl_[a] = 0.0
+            wt_[a] = 0.0
+            wdt_[a] = 0.0
+    # (LLVM vectorises these loops only with few arrays written in each:
+    # the stage loop writes four, the extra outputs at the ends of an
+    # interval come from a second pass)
+    for a in range(nd):
+        fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
+            eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
+            k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
+        if cont:
+            fcv = _f_continuous(pdiss, pdeck, eud[a])
+        else:
+            fcv = fc_[a]
+        dudd[a] = (fx + fcv) * im_[a]
+        dzdd[a] = fz * im_[a] - G
+        plz_[a] = plz
+        ptz_[a] = ptz
+    for b in range(und, unv):
+        fx, plz, L, pdiss, pdeck, espr = _stance_leg_crowd(eu[b], ez[b], eud[b], ezd[b], xl_[b],
+                                                           wl_[b], wdl_[b], k_[b], l0_[b], c_[b])
+        if cont:
+            fcv = _f_continuous(pdiss, pdeck, eud[b])
+        else:
+            fcv = fc_[b]
+        dudd[b] = (fx + fcv) * im_[b]
+        dzdd[b] = plz * im_[b] - G
+        plz_[b] = plz
+        ptz_[b] = 0.0
+    # (at the start of an interval after an event only the first stage is needed)
+    ext = stage == STAGE_END or (stage == STAGE_START and stats_pending)
+    if ext and cont:
+        for a in range(nd):
+            fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
+                eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
+                k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
+            ll_[a] = L
+            lt_[a] = Lt
+            espr_[a] = espr
+            fce_[a] = _f_continuous(pdiss, pdeck, eud[a])
+        for b in range(und, unv):
+            fx, plz, L, pdiss, pdeck, espr = _stance_leg_crowd(eu[b], ez[b], eud[b], ezd[b], xl_[b],
+                                                               wl_[b], wdl_[b], k_[b], l0_[b], c_[b])
+            ll_[b] = L
+            espr_[b] = espr
+            fce_[b] = _f_continuous(pdiss, pdeck, eud[b])
+    elif ext:
+        # leg lengths and spring energy only (no division); the single-support slots'
+        # trailing-leg length is not needed (their screen tests the swing tip)
+        for a in range(nd):
+            L = _leg_length(eu[a], ez[a], xl_[a], wl_[a])
+            Lt = _leg_length(eu[a], ez[a], xt_[a], wt_[a])
+            dl = l0_[a] - L
+            dtr = l0_[a] - Lt
+            ll_[a] = L
+            lt_[a] = Lt
+            espr_[a] = 0.5 * k_[a] * (dl * dl + ds_[a] * (dtr * dtr))
+            fce_[a] = fc_[a]
+        for b in range(und, unv):
+            L = _leg_length(eu[b], ez[b], xl_[b], wl_[b])
+            dl = l0_[b] - L
+            ll_[b] = L
+            espr_[b] = 0.5 * k_[b] * (dl * dl)
+            fce_[b] = fc_[b]
+    _slot_loads(Q, plz_, ptz_, PL, PT, nm, n)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _evaluate(stage, stats_pending, h, n, nv, nd, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT):
+    """Evaluation of the whole system at the stage rows (walkers' SU..SZD, deck's SY, SV):
+    the deck under every foot, both legs of every walker (branch-free, ds = 1 in double
+    support; a crowd's single-support slots from nd on take the stance leg alone, see
+    :func:`_evaluate_crowd`), its accelerations and leg loads; the modal loads and the deck's
+    accelerations; RK4's end-state accumulation and next stage of the modes (stages 2-4);
+    at the ends of an interval also the leg lengths, spring energy and continuous control
+    force. The deck's stage accelerations are kept for the per-walker repair."""
+    om, xi, Mm, tab = deck
+    nm = om.shape[0]
+    eu = WV[WS_SU]
+    ez = WV[WS_SZ]
+    eud = WV[WS_SUD]
+    ezd = WV[WS_SZD]
+    dudd = WV[WS_DUDD]
+    dzdd = WV[WS_DZDD]
+    plz_ = WV[WS_PLZ]
+    ptz_ = WV[WS_PTZ]
+    ll_ = WV[WS_LL]
+    lt_ = WV[WS_LT]
+    espr_ = WV[WS_ESPR]
+    fce_ = WV[WS_FCE]
+    im_ = WV[WS_IM]
+    k_ = WV[WS_K]
+    l0_ = WV[WS_L0]
+    c_ = WV[WS_C]
+    xl_ = WV[WS_XL]
+    xt_ = WV[WS_XT]
+    ds_ = WV[WS_DS]
+    ltd_ = WV[WS_LTD]
+    iden_ = WV[WS_IDEN]
+    fc_ = WV[WS_FC]
+    SY = DV[DK_SY]
+    SV = DV[DK_SV]
     Y1 = DV[DK_Y1]
     V1 = DV[DK_V1]
     DA = DV[DK_DA]
     Q = DV[DK_Q]
     if n >= _NVEC:
-        if nm > 0:
-            y = SY[0]
-            v = SV[0]
-            for a in range(nv):
-                p = PL[0, a]
-                q = PT[0, a]
-                wl_[a] = p * y
-                wdl_[a] = p * v
-                wt_[a] = q * y
-                wdt_[a] = q * v
-            for i in range(1, nm):
-                y = SY[i]
-                v = SV[i]
-                for a in range(nv):
-                    p = PL[i, a]
-                    q = PT[i, a]
-                    wl_[a] += p * y
-                    wdl_[a] += p * v
-                    wt_[a] += q * y
-                    wdt_[a] += q * v
-        else:
-            for a in range(nv):
-                wl_[a] = 0.0
-                wdl_[a] = 0.0
-                wt_[a] = 0.0
-                wdt_[a] = 0.0
-        # (LLVM vectorises these loops only with few arrays written in each:
-        # the stage loop writes four, the extra outputs at the ends of an
-        # interval come from a second pass)
-        for a in range(nv):
-            fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
-                eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
-                k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-            if cont:
-                fcv = _f_continuous(pdiss, pdeck, eud[a])
-            else:
-                fcv = fc_[a]
-            dudd[a] = (fx + fcv) * im_[a]
-            dzdd[a] = fz * im_[a] - G
-            plz_[a] = plz
-            ptz_[a] = ptz
-        # (at the start of an interval after an event only the first stage is needed)
-        ext = stage == STAGE_END or (stage == STAGE_START and stats_pending)
-        if ext and cont:
-            for a in range(nv):
-                fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
-                    eu[a], ez[a], eud[a], ezd[a], xl_[a], wl_[a], wdl_[a], xt_[a], wt_[a], wdt_[a],
-                    k_[a], l0_[a], c_[a], ds_[a], ltd_[a], iden_[a])
-                ll_[a] = L
-                lt_[a] = Lt
-                espr_[a] = espr
-                fce_[a] = _f_continuous(pdiss, pdeck, eud[a])
-        elif ext:
-            # leg lengths and spring energy only (no division)
-            for a in range(nv):
-                L = _leg_length(eu[a], ez[a], xl_[a], wl_[a])
-                Lt = _leg_length(eu[a], ez[a], xt_[a], wt_[a])
-                dl = l0_[a] - L
-                dtr = l0_[a] - Lt
-                ll_[a] = L
-                lt_[a] = Lt
-                espr_[a] = 0.5 * k_[a] * (dl * dl + ds_[a] * (dtr * dtr))
-                fce_[a] = fc_[a]
-        _slot_loads(Q, plz_, ptz_, PL, PT, nm, n)
+        _evaluate_crowd(stage, stats_pending, n, nv, nd, cont, WV, DV, PL, PT, nm)
     else:
         # (Q is zero here: the loop over the modes below resets it)
         for a in range(n):
@@ -1990,24 +2195,12 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     # events repaired walker by walker (RK4, crowds of n_repair walkers or more on the deck)
     rep = rk4 and n >= n_repair
     diag = C.shape[0] > NC
-    # vectorised loops run over nv >= n slots (a multiple of 8), so that no walker
-    # falls into the scalar remainder of a vector loop; the extra slots hold copies
-    # of slot 0 with no mode shapes and are never read back (loads on the deck,
-    # events, statistics and checks run over the n walkers only)
-    nv = n
-    if n >= _NVEC:
-        nv = min(((n + 7) // 8) * 8, WS.shape[1])
-        for r in range(NWS):
-            for a in range(n, nv):
-                WS[r, a] = WS[r, 0]
-        for i in range(PL.shape[0]):
-            for a in range(n, nv):
-                PL[i, a] = 0.0
-                PT[i, a] = 0.0
+    nv, nd = _slot_ranges(n, rep, WS, PL, PT, act, pos)
     step = IS[IS_STEP]
     need_eval = IS[IS_NEED_EVAL] != 0
     nxt = IS[IS_NEXT]
     IS[IS_N_REMOVE] = 0
+    resplit = False
     while step < n_steps_max:
         t = step * dt
         if nxt < N and PD[P_T_ARRIVE, nxt] <= t + 1e-12 * dt:
@@ -2048,7 +2241,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                     need_trial = False
                     _newmark_state(h, n, WV, DV, Yb, Vb, nm, True)
                 _stage_state(stage, nv, WV, DV, Yb, Vb, nm)
-                _evaluate(stage, stats_pending, h, n, nv, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
+                _evaluate(stage, stats_pending, h, n, nv, nd, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
                 if stage == STAGE_START:
                     _first_stage(nv, WV, DV, nm)
                     have_k1 = True
@@ -2102,6 +2295,10 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                     # no event: accept the interval
                     _take_interval(nv, WV, DV, Yb, Vb, nm, True)
                     need_eval = False
+                    if nrep > 0 and nd < nv and not _keep_split(nd, n, WS, PL, PT, act, pos):
+                        # no single-support slot below nd left for a walker that touched
+                        # down: back to run() after this step, which partitions again
+                        resplit = True
                     break
                 for i in range(nm):
                     DK[DK_YE, i] = DK[DK_Y1, i]
@@ -2148,6 +2345,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         n_rm = _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act)
         if n_rm > 0:
             IS[IS_N_REMOVE] = n_rm
+            break
+        if resplit:
             break
     IS[IS_STEP] = step
     IS[IS_NEED_EVAL] = 1 if need_eval else 0
