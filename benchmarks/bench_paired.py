@@ -9,13 +9,28 @@ and its quartiles, the absolute times, and the time of each part (footfalls, the
 load assemblies, the modal integration) of one realization, and the host probe at the
 start and end. Also for the calibrated population ("measured_force"), whose walkers'
 footfalls come with their calibration.
+
+    python benchmarks/bench_paired.py --ref-deck /tmp/deck_kernel_main.py [--ref-paired /tmp/paired_main.py]
+
+(``git show main:hsi_crowd/kernel/_deck_kernel.py > /tmp/deck_kernel_main.py``, and the
+same of ``hsi_crowd/simulate/paired.py``) instead times the pieces of the paired models
+A/B against those reference copies, on the inputs of a real realization of the study
+(captured from one call of ``paired_statistics``): milliseconds per call of
+``footfall_loads``, ``harmonic_loads``, ``modal_statistics`` (under each model's loads),
+``paired_statistics`` whole (the pieces and the Python glue), the footfalls
+(``crowd_footfalls``, from the family's table) and whole realizations, ``--pairs`` pairs
+each in ABBA order in one process, every pair's ratio ref/new (> 1: new is faster) beside
+the medians; and checks that both sides give bitwise the same modal loads and statistics.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
+import os
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -96,13 +111,162 @@ def parts(study, index=1):
     )
 
 
+def _load_file(path, prefix):
+    """A module from a file copy (a reference kernel: compiled apart from the package's,
+    cached beside the file under a name of its own, so that its cache entries load again)."""
+    name = prefix + os.path.splitext(os.path.basename(path))[0]
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+_PIECES = ("footfall_loads", "harmonic_loads", "modal_statistics")
+
+
+def _capture(study, index):
+    """The realization's inputs to the paired models and to each deck-kernel call."""
+    from hsi_crowd.kernel import engine
+    from hsi_crowd.kernel.engine import run_walkers
+    from hsi_crowd.simulate import crowd as CS
+    from hsi_crowd.study.realization import realization_rng
+
+    s = study.solver
+    d = CS.draw_crowd(study.crowd, solver=s, seed=realization_rng(study, index))
+    wa = d.accepted_walkers()
+    res = run_walkers(wa, study.bridge, study.bridge.span, s, stations=study.stations, record_every=0)
+    ff = CS.crowd_footfalls(d, study.population, s)
+    args = dict(seed=realization_rng(study, index), accepted=d.accepted, n_samples_min=res.counters.steps)
+    calls = []
+    real = engine.DKL
+
+    class _Recorder:
+        def __getattr__(self, name):
+            f = getattr(real, name)
+            if name not in _PIECES:
+                return f
+
+            def rec(*a):
+                calls.append((name, [x.copy() if isinstance(x, np.ndarray) else x for x in a]))
+                return f(*a)
+
+            return rec
+
+    engine.DKL = _Recorder()
+    try:
+        CS.paired_statistics(study.bridge, wa, ff, study.paired, s, study.stations, **args)
+    finally:
+        engine.DKL = real
+    return d, wa, ff, args, calls
+
+
+def _call(K, name, a):
+    """One call of piece ``name`` of kernel module K on fresh copies of the captured inputs."""
+    q = a[0].copy()
+    rest = list(a[1:])
+    out = rest[-2].copy() if name == "modal_statistics" else None
+    if out is not None:
+        rest[-2] = out
+    t0 = time.perf_counter()
+    getattr(K, name)(q, *rest)
+    dt = time.perf_counter() - t0
+    return dt, (out if out is not None else q)
+
+
+def pieces(study, ref_deck, ref_paired, pairs, index=1):
+    """A/B of the paired models' pieces: the reference copies against the package's."""
+    from hsi_crowd.kernel import _deck_kernel as DKn
+    from hsi_crowd.kernel import engine
+    from hsi_crowd.simulate import crowd as CS
+    from hsi_crowd.simulate import paired as Pn
+    from hsi_crowd.study.realization import run_realization
+
+    DKr = _load_file(ref_deck, "ref_")
+    Pr = _load_file(ref_paired, "ref_") if ref_paired else Pn
+    d, wa, ff, args, calls = _capture(study, index)
+    # modal_statistics runs on each model's loads (the q each load call left)
+    ms = [a for n, a in calls if n == "modal_statistics"]
+    loads = [(n, a) for n, a in calls if n != "modal_statistics"]
+    cases = []
+    for (ln, la), ma in zip(loads, ms):
+        _, q = _call(DKn, ln, la)
+        cases.append((ln, la))
+        cases.append((f"modal_statistics ({ln})", [q, *ma[1:]]))
+    same = True
+    for name, a in cases:
+        fn = name.split()[0]
+        same &= bool(np.array_equal(_call(DKr, fn, a)[1], _call(DKn, fn, a)[1]))
+    print(
+        f"  realization {index}: {wa.n} walkers, {calls[0][1][0].shape[1]} samples, {calls[0][1][0].shape[0]} modes; "
+        f"reference and new pieces bitwise equal: {same}"
+    )
+
+    def whole(P, K):
+        saved = engine.DKL
+        engine.DKL = K
+        try:
+            t0 = time.perf_counter()
+            P.paired_statistics(study.bridge, wa, ff, study.paired, study.solver, study.stations, **args)
+            return time.perf_counter() - t0
+        finally:
+            engine.DKL = saved
+
+    def footfalls(P, K):
+        saved = CS.footfall_table
+        CS.footfall_table = P.footfall_table
+        try:
+            t0 = time.perf_counter()
+            CS.crowd_footfalls(d, study.population, study.solver)
+            return time.perf_counter() - t0
+        finally:
+            CS.footfall_table = saved
+
+    def realization(P, K, i):
+        saved = engine.DKL, CS.paired_statistics, CS.footfall_table
+        engine.DKL, CS.paired_statistics, CS.footfall_table = K, P.paired_statistics, P.footfall_table
+        try:
+            t0 = time.perf_counter()
+            run_realization(study, i)
+            return time.perf_counter() - t0
+        finally:
+            engine.DKL, CS.paired_statistics, CS.footfall_table = saved
+
+    rows = [(name, (lambda K, P, i, fn=name.split()[0], a=a: _call(K, fn, a)[0])) for name, a in cases]
+    rows.append(("paired_statistics (both models, glue)", lambda K, P, i: whole(P, K)))
+    rows.append(("crowd_footfalls (footfall table)", lambda K, P, i: footfalls(P, K)))
+    rows.append(("realization (whole)", lambda K, P, i: realization(P, K, index + 1 + i)))
+    for _, f in rows:  # warm: compile both, build the tables
+        f(DKr, Pr, 0), f(DKn, Pn, 0)
+    print(f"  {'piece':40s} {'ref ms':>9s} {'new ms':>9s} {'ratio':>7s}   ratios of the {pairs} ABBA pairs")
+    for name, f in rows:
+        ref, new = [], []
+        for i in range(pairs):
+            if i % 2 == 0:
+                ref.append(f(DKr, Pr, i)), new.append(f(DKn, Pn, i))
+            else:
+                new.append(f(DKn, Pn, i)), ref.append(f(DKr, Pr, i))
+        r = [a / b for a, b in zip(ref, new)]
+        print(
+            f"  {name:40s} {1e3 * statistics.median(ref):9.2f} {1e3 * statistics.median(new):9.2f} "
+            f"{statistics.median(r):7.2f}   " + " ".join(f"{x:.2f}" for x in r)
+        )
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=8)
     ap.add_argument("--study", default="pipelines/study_setra_III.toml")
+    ap.add_argument("--ref-deck", help="file copy of a reference hsi_crowd/kernel/_deck_kernel.py: A/B of the pieces")
+    ap.add_argument("--ref-paired", help="file copy of a reference hsi_crowd/simulate/paired.py (with --ref-deck)")
     args = ap.parse_args(argv)
     print(host_probe.describe(host_probe.scalar_flops()))
     st = load_study(args.study)
+    if args.ref_deck:
+        print(f"{st.name}: the paired models' pieces, reference against new, {args.pairs} ABBA pairs:")
+        pieces(st, args.ref_deck, args.ref_paired, args.pairs)
+        print(host_probe.describe(host_probe.scalar_flops()))
+        return
     print(f"{st.name} (population {type(st.population).__name__}), {args.pairs} ABBA pairs:")
     ab(st, args.pairs)
     parts(st)

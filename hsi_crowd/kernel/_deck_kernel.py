@@ -31,7 +31,15 @@ from numba import njit
 # ----------------------------------------------------------------------------------
 # rows of the station statistics and their update: the coupled kernel's own (absolute
 # import: kernel copies load from files)
-from hsi_crowd.kernel._kernel import NST, _station_sample, _station_window  # noqa: E402
+from hsi_crowd.kernel._kernel import (  # noqa: E402
+    ST_MAXA,
+    ST_MAXRMS,
+    ST_MAXW,
+    ST_N,
+    ST_RINGSUM,
+    ST_SUMA2,
+    ST_SUMW2,
+)
 
 # mode-shape kinds (= hsi_crowd.model.bridge.SHAPE_SINE / SHAPE_TABLE)
 SHAPE_SINE, SHAPE_TABLE = 0, 1
@@ -58,6 +66,14 @@ def footfall_loads(q, dt, t_td, prof_row, phi, prof):
     ns = q.shape[1]
     nj = prof.shape[1]
     g = np.empty(nj)
+    # each profile's last nonzero sample: the zeros after toe-off (about half of a
+    # profile sized for the longest step) add nothing
+    last = np.empty(prof.shape[0], np.int64)
+    for r in range(prof.shape[0]):
+        j = nj - 1
+        while j >= 0 and prof[r, j] == 0.0:
+            j -= 1
+        last[r] = j
     for f in range(t_td.shape[0]):
         r = t_td[f] / dt
         n0 = int(math.ceil(r))
@@ -69,7 +85,8 @@ def footfall_loads(q, dt, t_td, prof_row, phi, prof):
         if n0 < 0:
             j0 = -n0
             n0 = 0
-        m_end = min(nj - 1 - j0, ns - n0)
+        # (g[m] = 0 from m = last - j0 + 1 on: both of its samples are zeros)
+        m_end = min(nj - 1 - j0, ns - n0, last[prof_row[f]] - j0 + 1)
         if m_end <= 0:
             continue
         # (views from the offsets: an index n0 + m of unknown sign would carry Numba's
@@ -187,6 +204,9 @@ def harmonic_loads(q, dt, P, alphas, phases, kind, tab, span):
                         q[i, b0 + m] += F[m] * (tab[i, i0] * (1.0 - fr) + tab[i, i0 + 1] * fr)
 
 
+_SBLK = 256  # samples of a block of modal_statistics: the modes first, then the stations
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
 def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
     """Integrate the modes under the loads q (n_modes, n_samples) from rest, and the
@@ -201,6 +221,14 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
     per window); before the first full window ST_MAXRMS stays 0 and ST_RINGSUM, ST_N
     let the caller take the RMS of what there is. rec (n_samples, 2 n_stations), when
     it has rows, receives (w_s, a_s) per sample.
+
+    The statistics are those of the coupled kernel's per-sample update
+    (hsi_crowd.kernel._kernel._station_sample and _station_window), computed in blocks of
+    _SBLK samples: the modes' recurrence for the block, then per station the modal sums
+    in loops over the block's samples and the sums of squares and the ring in one loop
+    in sample order (the same operations in the same order: bitwise the same numbers).
+    The largest running RMS is the square root of the largest ring sum (sqrt(x / nwin)
+    is monotone in x, also rounded), taken once at the end.
     """
     nm = q.shape[0]
     ns = q.shape[1]
@@ -210,6 +238,8 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
     c1 = np.empty(nm, np.complex128)
     lam = np.empty(nm, np.complex128)
     w = np.zeros(nm, np.complex128)
+    kv = np.empty(nm)
+    ky = np.empty(nm)
     for i in range(nm):
         wd = om[i] * math.sqrt(1.0 - xi[i] * xi[i])
         la = complex(-xi[i] * om[i], wd)
@@ -221,30 +251,133 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
         E[i] = e
         c0[i] = c * i0
         c1[i] = c * i1
-    ring = np.zeros((max(nwin, 1), nst))
-    ir = 0
-    nring = 0
+        kv[i] = 2.0 * xi[i] * om[i]
+        ky[i] = om[i] * om[i]
+    nr = max(nwin, 1)
+    ring = np.zeros((nst, nr))
+    # per station: peaks, sums of squares, running sum, largest running sum
+    mw = np.zeros(nst)
+    ma = np.zeros(nst)
+    sw = np.zeros(nst)
+    sa = np.zeros(nst)
+    rs = np.zeros(nst)
+    mr = np.zeros(nst)
     record = rec.shape[0] > 0
-    for s in range(nst):
-        for r in range(NST):
-            ST[r, s] = 0.0
-    Y = np.empty(nm)
-    A = np.empty(nm)
-    for n in range(ns):
+    Y = np.empty((nm, _SBLK))
+    A = np.empty((nm, _SBLK))
+    Z = np.empty((nm, _SBLK))  # Im w
+    Wb = np.empty(_SBLK)
+    Ab = np.empty(_SBLK)
+    A2 = np.empty(_SBLK)
+    ir0 = 0  # ring slot of the block's first sample
+    for b0 in range(0, ns, _SBLK):
+        nb = min(_SBLK, ns - b0)
+        # the recurrence, three modes at a time (independent chains interleaved; a short
+        # last group repeats its last mode), then the accelerations in vectorised loops
+        for g in range(0, nm, 3):
+            ia = g
+            ib = min(g + 1, nm - 1)
+            ic = min(g + 2, nm - 1)
+            ea, eb, ec = E[ia], E[ib], E[ic]
+            pa, pb, pc = c0[ia], c0[ib], c0[ic]
+            ra, rb, rc = c1[ia], c1[ib], c1[ic]
+            qa = q[ia, b0 : b0 + nb]
+            qb = q[ib, b0 : b0 + nb]
+            qc = q[ic, b0 : b0 + nb]
+            wa, wb, wc = w[ia], w[ib], w[ic]
+            m0 = 0
+            if b0 == 0:  # from rest
+                Y[ia, 0], Y[ib, 0], Y[ic, 0] = wa.real, wb.real, wc.real
+                Z[ia, 0], Z[ib, 0], Z[ic, 0] = wa.imag, wb.imag, wc.imag
+                m0 = 1
+            elif nb > 0:  # (the block's first sample from the last of the one before)
+                wa = ea * wa + pa * q[ia, b0 - 1] + ra * qa[0]
+                wb = eb * wb + pb * q[ib, b0 - 1] + rb * qb[0]
+                wc = ec * wc + pc * q[ic, b0 - 1] + rc * qc[0]
+                Y[ia, 0], Y[ib, 0], Y[ic, 0] = wa.real, wb.real, wc.real
+                Z[ia, 0], Z[ib, 0], Z[ic, 0] = wa.imag, wb.imag, wc.imag
+                m0 = 1
+            for m in range(m0, nb):
+                wa = ea * wa + pa * qa[m - 1] + ra * qa[m]
+                wb = eb * wb + pb * qb[m - 1] + rb * qb[m]
+                wc = ec * wc + pc * qc[m - 1] + rc * qc[m]
+                Y[ia, m], Y[ib, m], Y[ic, m] = wa.real, wb.real, wc.real
+                Z[ia, m], Z[ib, m], Z[ic, m] = wa.imag, wb.imag, wc.imag
+            w[ia], w[ib], w[ic] = wa, wb, wc
         for i in range(nm):
-            if n > 0:
-                w[i] = E[i] * w[i] + c0[i] * q[i, n - 1] + c1[i] * q[i, n]
-            y = w[i].real
-            v = (lam[i] * w[i]).real
-            Y[i] = y
-            A[i] = q[i, n] / Mm[i] - 2.0 * xi[i] * om[i] * v - om[i] * om[i] * y
+            lr = lam[i].real
+            li = lam[i].imag
+            M = Mm[i]
+            k1 = kv[i]
+            k2 = ky[i]
+            qi = q[i, b0 : b0 + nb]
+            Yi = Y[i]
+            Zi = Z[i]
+            Ai = A[i]
+            for m in range(nb):
+                v = lr * Yi[m] - li * Zi[m]  # Re(lambda w)
+                Ai[m] = qi[m] / M - k1 * v - k2 * Yi[m]
         for s in range(nst):
-            ws, acc = _station_sample(ST, ring, ir, s, nwin, phi_st, Y, A, nm)
+            for m in range(nb):
+                Wb[m] = 0.0
+                Ab[m] = 0.0
+            for i in range(nm):
+                p = phi_st[s, i]
+                Yi = Y[i]
+                Ai = A[i]
+                for m in range(nb):
+                    Wb[m] += p * Yi[m]
+                    Ab[m] += p * Ai[m]
+            x = mw[s]
+            z = ma[s]
+            for m in range(nb):
+                x = max(x, abs(Wb[m]))
+                z = max(z, abs(Ab[m]))
+            mw[s] = x
+            ma[s] = z
+            # (the coupled kernel's a^2 has three uses, so its sum of squares is not
+            # contracted into a fused multiply-add: here a^2 is also stored, for the ring,
+            # which keeps it a rounded product; w^2 has one use and is contracted there too)
+            x = sw[s]
+            z = sa[s]
+            for m in range(nb):
+                x += Wb[m] * Wb[m]
+                a2 = Ab[m] * Ab[m]
+                A2[m] = a2
+                z += a2
+            sw[s] = x
+            sa[s] = z
+            if nwin > 0:
+                r = rs[s]
+                rm = mr[s]
+                rg = ring[s]
+                ir = ir0
+                for m in range(nb):
+                    a2 = A2[m]
+                    r += a2 - rg[ir]
+                    rg[ir] = a2
+                    ir += 1
+                    if ir == nwin:
+                        ir = 0
+                        r = 0.0
+                        for k in range(nwin):
+                            r += rg[k]
+                    if b0 + m + 1 >= nwin:
+                        rm = max(rm, r)
+                rs[s] = r
+                mr[s] = rm
             if record:
-                rec[n, 2 * s] = ws
-                rec[n, 2 * s + 1] = acc
+                for m in range(nb):
+                    rec[b0 + m, 2 * s] = Wb[m]
+                    rec[b0 + m, 2 * s + 1] = Ab[m]
         if nwin > 0:
-            ir = ir + 1 if ir + 1 < nwin else 0
-            nring += 1
-            _station_window(ST, ring, ir, nring, nwin, nst)
-    return nring
+            ir0 = (ir0 + nb) % nwin
+    for s in range(nst):
+        ST[ST_MAXW, s] = mw[s]
+        ST[ST_MAXA, s] = ma[s]
+        ST[ST_SUMW2, s] = sw[s]
+        ST[ST_SUMA2, s] = sa[s]
+        ST[ST_N, s] = float(ns)
+        ST[ST_RINGSUM, s] = rs[s] if nwin > 0 else 0.0
+        ST[ST_MAXRMS, s] = math.sqrt(mr[s] / nwin) if nwin > 0 and ns >= nwin else 0.0
+    return ns if nwin > 0 else 0
