@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from hsi_crowd.crowd.arrivals import ExplicitArrivals, PoissonArrivals
 from hsi_crowd.crowd.population import LITERATURE_POPULATION, PAPER_PEDESTRIAN_POPULATION
@@ -272,6 +273,138 @@ def test_modal_statistics_running_rms_and_short_runs():
             assert ns * st["max_1s_rms_acceleration"][0] ** 2 == pytest.approx(np.sum(a**2), rel=1e-10)
         Y, _, A = modal_response(b, np.arange(ns) * DT, q.T)
         np.testing.assert_allclose(a, A @ phi[0], rtol=0, atol=1e-10 * np.abs(a).max())
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _per_sample_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
+    """The deck-alone statistics sample by sample, as they were computed before the block
+    form (and as the coupled kernel's _station_sample / _station_window compute the HSI
+    ones: restated here, since no test imports a kernel module): the modes' exact
+    recurrence, then per station the modal sums, peaks, sums of squares, the running-RMS
+    ring with its re-summation once per window and the largest running RMS at every
+    sample. The same compiler flags as the kernel (contraction only)."""
+    nm = q.shape[0]
+    ns = q.shape[1]
+    nst = phi_st.shape[0]
+    E = np.empty(nm, np.complex128)
+    c0 = np.empty(nm, np.complex128)
+    c1 = np.empty(nm, np.complex128)
+    lam = np.empty(nm, np.complex128)
+    w = np.zeros(nm, np.complex128)
+    for i in range(nm):
+        wd = om[i] * math.sqrt(1.0 - xi[i] * xi[i])
+        la = complex(-xi[i] * om[i], wd)
+        e = np.exp(la * dt)
+        i0 = e / la - (e - 1.0) / (la * la * dt)
+        i1 = (e - 1.0) / (la * la * dt) - 1.0 / la
+        c = 1.0 / (1j * Mm[i] * wd)
+        lam[i] = la
+        E[i] = e
+        c0[i] = c * i0
+        c1[i] = c * i1
+    ring = np.zeros((max(nwin, 1), nst))
+    maxw = np.zeros(nst)
+    maxa = np.zeros(nst)
+    sumw2 = np.zeros(nst)
+    suma2 = np.zeros(nst)
+    ringsum = np.zeros(nst)
+    maxrms = np.zeros(nst)
+    ir = 0
+    nring = 0
+    Y = np.empty(nm)
+    A = np.empty(nm)
+    for n in range(ns):
+        for i in range(nm):
+            if n > 0:
+                w[i] = E[i] * w[i] + c0[i] * q[i, n - 1] + c1[i] * q[i, n]
+            y = w[i].real
+            v = (lam[i] * w[i]).real
+            Y[i] = y
+            A[i] = q[i, n] / Mm[i] - 2.0 * xi[i] * om[i] * v - om[i] * om[i] * y
+        for s in range(nst):
+            ws = 0.0
+            acc = 0.0
+            for i in range(nm):
+                ws += phi_st[s, i] * Y[i]
+                acc += phi_st[s, i] * A[i]
+            if abs(ws) > maxw[s]:
+                maxw[s] = abs(ws)
+            if abs(acc) > maxa[s]:
+                maxa[s] = abs(acc)
+            sumw2[s] += ws * ws
+            suma2[s] += acc * acc
+            if nwin > 0:
+                ringsum[s] += acc * acc - ring[ir, s]
+                ring[ir, s] = acc * acc
+            if rec.shape[0] > 0:
+                rec[n, 2 * s] = ws
+                rec[n, 2 * s + 1] = acc
+        if nwin > 0:
+            ir = ir + 1 if ir + 1 < nwin else 0
+            nring += 1
+            if ir == 0:
+                for s in range(nst):
+                    tot = 0.0
+                    for k in range(nwin):
+                        tot += ring[k, s]
+                    ringsum[s] = tot
+            if nring >= nwin:
+                for s in range(nst):
+                    r = math.sqrt(max(ringsum[s], 0.0) / nwin)
+                    if r > maxrms[s]:
+                        maxrms[s] = r
+    for s in range(nst):
+        ST[s, 0] = maxw[s]
+        ST[s, 1] = maxa[s]
+        ST[s, 2] = sumw2[s]
+        ST[s, 3] = suma2[s]
+        ST[s, 4] = ringsum[s]
+        ST[s, 5] = maxrms[s]
+        ST[s, 6] = ns
+    return nring
+
+
+def _reference_statistics(ST, nring, nwin):
+    """The per-sample reference's rows as engine.station_statistics reports them."""
+    maxw, maxa, sumw2, suma2, ringsum, maxrms, n = ST.T
+    nsamp = np.maximum(n, 1.0)
+    return {
+        "peak_acceleration": maxa,
+        "max_1s_rms_acceleration": np.sqrt(ringsum / nring) if 0 < nring < nwin else maxrms,
+        "rms_acceleration": np.sqrt(suma2 / nsamp),
+        "peak_displacement": maxw,
+        "rms_displacement": np.sqrt(sumw2 / nsamp),
+    }
+
+
+@pytest.mark.parametrize("nm, nst", [(1, 1), (2, 3), (3, 2), (4, 2), (5, 1), (7, 2)])
+def test_block_statistics_equal_the_per_sample_ones_bitwise(nm, nst):
+    """engine.deck_response computes the modes and the station statistics in blocks of
+    samples (the modes three at a time, a short last group repeating its last mode; the
+    largest running RMS as the root of the largest ring sum): on random loads it must
+    give bitwise the numbers of the per-sample computation, for runs shorter and longer
+    than a block and than the window, windows that do and do not divide the block, no
+    window at all, and with the time series recorded or not (exact equality: the same
+    floating-point operations in the same order, nothing to tolerate)."""
+    rng = np.random.default_rng(100 * nm + nst)
+    om = 2 * np.pi * rng.uniform(1.0, 20.0, nm)
+    xi = rng.uniform(0.005, 0.05, nm)
+    Mm = rng.uniform(1e4, 1e5, nm)
+    phi = np.ascontiguousarray(rng.uniform(-1.0, 1.0, (nst, nm)))
+    for ns in (1, 255, 256, 257, 3001):
+        q = rng.normal(size=(nm, ns)) * 1e3
+        q[:, : ns // 10] = 0.0  # the deck at rest before the first load, as in a crowd
+        for nwin in (0, 1, 7, 250, 1000, 3500):
+            for series in (False, True):
+                st, rec = engine.deck_response(q, DT, om, xi, Mm, phi, nwin, series)
+                ST = np.zeros((nst, 7))
+                ref_rec = np.zeros((ns if series else 0, 2 * nst))
+                nring = _per_sample_statistics(q, DT, om, xi, Mm, phi, nwin, ST, ref_rec)
+                ref = _reference_statistics(ST, nring, nwin)
+                for k, v in ref.items():
+                    assert np.array_equal(st[k], v), (ns, nwin, series, k, st[k], v)
+                if series:
+                    assert np.array_equal(rec, ref_rec), (ns, nwin)
 
 
 # ------------------------------------------------------------------ physics of the pairing
