@@ -405,33 +405,38 @@ class FootfallTable:
             return np.zeros(theta0.shape, bool)
         return (theta0 >= self.theta0[0]) & (theta0 <= self.theta0[-1])
 
+    @functools.cached_property
+    def _splines(self):
+        """The cubic splines over theta0 of the scalars (phases unwrapped across the nodes:
+        they are continuous in theta0) and of the profiles, built once per table."""
+        from scipy.interpolate import CubicSpline
+
+        rows = self.scalars.copy()
+        rows[:, _PHASES] = np.unwrap(rows[:, _PHASES], axis=0)
+        return CubicSpline(self.theta0, rows, axis=0), CubicSpline(self.theta0, self.profile, axis=0)
+
     def footfalls(self, theta0, mass) -> Footfalls:
         """Interpolated footfalls of walkers of angle of attack theta0 [rad] (inside the
         table, :meth:`covers`) and mass [kg]."""
-        from scipy.interpolate import CubicSpline
-
         theta0 = np.asarray(theta0, float)
         mass = np.asarray(mass, float)
         if theta0.size == 0:
             return Footfalls.empty(self.dt)
         if not np.all(self.covers(theta0)):
             raise ValueError("theta0 outside the footfall table's range")
-        # phases are continuous in theta0 (unwrap across the nodes before interpolating)
-        rows = self.scalars.copy()
-        rows[:, _PHASES] = np.unwrap(rows[:, _PHASES], axis=0)
-        r = CubicSpline(self.theta0, rows, axis=0)(theta0)
+        rows, prof = self._splines
+        r = rows(theta0)
         r[:, _PHASES] %= 2 * np.pi
-        p = CubicSpline(self.theta0, self.profile, axis=0)(theta0)
+        p = prof(theta0)
         col = {name: r[:, i] for i, name in enumerate(_TABLE_COLUMNS[:5])}
         tc = col["contact_time"]
         nt = _n_tau(col["step_time"], self.dt)
         tau = np.arange(nt) * self.dt
-        u = np.linspace(0.0, 1.0, _NU)
         F = np.zeros((theta0.size, nt))
         wgt = mass * engine.G
-        for i in range(theta0.size):
-            jj = tau < tc[i]
-            F[i, jj] = wgt[i] * np.interp(tau[jj] / tc[i], u, p[i])
+        # every walker's samples before its toe-off, at u = tau / Tc on the profile grid
+        rr, cc = np.nonzero(tau[None, :] < tc[:, None])
+        F[rr, cc] = wgt[rr] * _interp_rows(tau[cc] / tc[rr], p, rr)
         return Footfalls(
             force=F,
             dt=float(self.dt),
@@ -440,6 +445,27 @@ class FootfallTable:
             phase=r[:, _PHASES].copy(),
             valid=np.ones(theta0.size, bool),
         )
+
+
+#: the profile grid u = k / (_NU - 1), exactly (the power-of-two step keeps it exact)
+_U = np.linspace(0.0, 1.0, _NU)
+assert np.array_equal(_U, np.arange(_NU) / (_NU - 1))
+
+
+def _interp_rows(x, p, rows):
+    """``np.interp(x[k], _U, p[rows[k]])`` for every k at once, with np.interp's own
+    arithmetic (the same numbers: slope (p[j+1] - p[j]) / (u[j+1] - u[j]) times
+    x - u[j], plus p[j]; p[j] itself at a node and at the last one), for 0 <= x <= 1."""
+    j = np.minimum((x * (_NU - 1)).astype(np.int64), _NU - 1)
+    # (x (_NU - 1) is exact and the grid is k / (_NU - 1): j is the interval of x; the two
+    # corrections only guard that)
+    j -= _U[j] > x
+    j += (j < _NU - 1) & (_U[np.minimum(j + 1, _NU - 1)] <= x)
+    lo = np.minimum(j, _NU - 2)
+    a = p[rows, lo]
+    b = p[rows, lo + 1]
+    val = (b - a) / (_U[lo + 1] - _U[lo]) * (x - _U[lo]) + a
+    return np.where((j == _NU - 1) | (_U[j] == x), p[rows, j], val)
 
 
 def _widest_run(ok) -> slice:
@@ -556,21 +582,21 @@ def paired_statistics(
     T = np.where(ok, footfalls.step_time, 1.0)
     s = np.where(ok, footfalls.step_length, 1.0)
     v = s / T
-    # every footfall on the deck: touch-down m steps from the computed one
-    ff_t, ff_w, ff_x = [], [], []
-    for w in np.flatnonzero(ok):
-        xa = x0[w] + footfalls.x_td[w]
-        m_lo = int(math.ceil(-xa / s[w] - 1e-9))
-        m_hi = int(math.floor((span - xa) / s[w] + 1e-9))
-        m = np.arange(m_lo, m_hi + 1)
-        x = xa + m * s[w]
-        keep = (x >= 0.0) & (x <= span)
-        ff_t.append(t0[w] + footfalls.t_td[w] + m[keep] * T[w])
-        ff_w.append(np.full(int(keep.sum()), w, np.int64))
-        ff_x.append(x[keep])
-    ff_t = np.concatenate(ff_t) if ff_t else np.zeros(0)
-    ff_w = np.concatenate(ff_w) if ff_w else np.zeros(0, np.int64)
-    ff_x = np.concatenate(ff_x) if ff_x else np.zeros(0)
+    # every footfall on the deck: touch-down m steps from the computed one, walker by
+    # walker (in walker order, each in step order: m from m_lo to m_hi)
+    wv = np.flatnonzero(ok)
+    xa = x0[wv] + footfalls.x_td[wv]
+    m_lo = np.ceil(-xa / s[wv] - 1e-9).astype(np.int64)
+    m_hi = np.floor((span - xa) / s[wv] + 1e-9).astype(np.int64)
+    cnt = np.maximum(m_hi - m_lo + 1, 0)
+    k = np.repeat(np.arange(wv.size), cnt)  # the footfall's walker, as an index into wv
+    m = np.arange(k.size) - np.repeat(np.cumsum(cnt) - cnt, cnt) + m_lo[k]
+    x = xa[k] + m * s[wv][k]
+    keep = (x >= 0.0) & (x <= span)
+    k, m = k[keep], m[keep]
+    ff_t = (t0[wv] + footfalls.t_td[wv])[k] + m * T[wv][k]
+    ff_w = wv[k].astype(np.int64)
+    ff_x = x[keep]
     # the harmonic loads: on the deck while the centre of mass is (walkers without a
     # footfall: never)
     t_on = np.where(ok, t0 - x0 / v, np.inf)
