@@ -434,9 +434,12 @@ class FootfallTable:
         tau = np.arange(nt) * self.dt
         F = np.zeros((theta0.size, nt))
         wgt = mass * engine.G
-        # every walker's samples before its toe-off, at u = tau / Tc on the profile grid
-        rr, cc = np.nonzero(tau[None, :] < tc[:, None])
-        F[rr, cc] = wgt[rr] * _interp_rows(tau[cc] / tc[rr], p, rr)
+        u = np.linspace(0.0, 1.0, _NU)
+        # each walker's samples before its toe-off (tau is sorted: a prefix of it)
+        n_on = np.searchsorted(tau, tc, side="left")
+        for i in range(theta0.size):
+            k = n_on[i]
+            F[i, :k] = wgt[i] * np.interp(tau[:k] / tc[i], u, p[i])
         return Footfalls(
             force=F,
             dt=float(self.dt),
@@ -445,27 +448,6 @@ class FootfallTable:
             phase=r[:, _PHASES].copy(),
             valid=np.ones(theta0.size, bool),
         )
-
-
-#: the profile grid u = k / (_NU - 1), exactly (the power-of-two step keeps it exact)
-_U = np.linspace(0.0, 1.0, _NU)
-assert np.array_equal(_U, np.arange(_NU) / (_NU - 1))
-
-
-def _interp_rows(x, p, rows):
-    """``np.interp(x[k], _U, p[rows[k]])`` for every k at once, with np.interp's own
-    arithmetic (the same numbers: slope (p[j+1] - p[j]) / (u[j+1] - u[j]) times
-    x - u[j], plus p[j]; p[j] itself at a node and at the last one), for 0 <= x <= 1."""
-    j = np.minimum((x * (_NU - 1)).astype(np.int64), _NU - 1)
-    # (x (_NU - 1) is exact and the grid is k / (_NU - 1): j is the interval of x; the two
-    # corrections only guard that)
-    j -= _U[j] > x
-    j += (j < _NU - 1) & (_U[np.minimum(j + 1, _NU - 1)] <= x)
-    lo = np.minimum(j, _NU - 2)
-    a = p[rows, lo]
-    b = p[rows, lo + 1]
-    val = (b - a) / (_U[lo + 1] - _U[lo]) * (x - _U[lo]) + a
-    return np.where((j == _NU - 1) | (_U[j] == x), p[rows, j], val)
 
 
 def _widest_run(ok) -> slice:

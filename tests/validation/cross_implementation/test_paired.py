@@ -407,23 +407,6 @@ def test_block_statistics_equal_the_per_sample_ones_bitwise(nm, nst):
                     assert np.array_equal(rec, ref_rec), (ns, nwin)
 
 
-def test_profile_interpolation_is_np_interp_bitwise():
-    """The footfall table's profiles are interpolated for all walkers at once
-    (paired._interp_rows); it must give np.interp's numbers exactly, row by row, at
-    random points, at the grid's nodes, at 0 and at 1 (exact equality: the same
-    arithmetic, nothing to tolerate)."""
-    from hsi_crowd.simulate.paired import _NU, _interp_rows
-
-    rng = np.random.default_rng(5)
-    p = rng.normal(size=(4, _NU))
-    u = np.linspace(0.0, 1.0, _NU)
-    x = np.concatenate([rng.uniform(0.0, 1.0, 3000), u, np.nextafter(u[1:], 0.0), [0.0, 1.0]])
-    rows = rng.integers(0, 4, x.size)
-    got = _interp_rows(x, p, rows)
-    ref = np.array([np.interp(xi, u, p[r]) for xi, r in zip(x, rows)])
-    assert np.array_equal(got, ref)
-
-
 # ------------------------------------------------------------------ physics of the pairing
 @pytest.mark.slow
 def test_heavy_deck_hsi_equals_the_footfall_moving_load():
