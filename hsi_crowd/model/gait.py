@@ -248,25 +248,26 @@ class GaitTable:
         inside = np.isfinite(theta0) & (theta0 >= lo) & (theta0 <= hi)
         n_exact = 0
         m = 80.0
-        for q in np.flatnonzero(inside):
-            th = float(theta0[q])
-            k = eq8_leg_stiffness(th, self.leg_length, factor=self.k_factor)
-            params = (
-                m,
-                k,
-                self.leg_length,
-                float(leg_damping_coefficient(self.damping_ratio, k, m)),
-                th,
-                self.energy_per_mass * m,
-            )
-            z0 = float(z_spl(th))
+        # the walkers' stiffness, damping, interpolated apex height and slope for all of
+        # them at once (elementwise: the numbers of the one-walker calls), then the check
+        # of each interpolated gait by one step of the apex map
+        idx = np.flatnonzero(inside)
+        ths = theta0[idx]
+        ks = np.asarray(eq8_leg_stiffness(ths, self.leg_length, factor=self.k_factor), float)
+        cs = np.asarray(leg_damping_coefficient(self.damping_ratio, ks, m), float)
+        z0s = z_spl(ths)
+        slopes = s_spl(ths)
+        for j, q in enumerate(idx):
+            th = float(ths[j])
+            params = (m, float(ks[j]), self.leg_length, float(cs[j]), th, self.energy_per_mass * m)
+            z0 = float(z0s[j])
             mo = engine.apex_map(z0, *params, self.solver)
             if mo["status"] == 0.0 and abs(mo["apex_height"] - z0) < check_tol * self.leg_length:
                 out["apex_height"][q] = z0
                 out["apex_speed"][q] = mo["start_speed"]
                 out["step_time"][q] = mo["step_time"]
                 out["step_length"][q] = mo["step_length"]
-                out["stability_slope"][q] = float(s_spl(th))
+                out["stability_slope"][q] = float(slopes[j])
                 out["status"][q] = GAIT_STABLE
                 continue
             n_exact += 1
