@@ -65,7 +65,6 @@ def footfall_loads(q, dt, t_td, prof_row, phi, prof):
     nm = q.shape[0]
     ns = q.shape[1]
     nj = prof.shape[1]
-    g = np.empty(nj)
     # each profile's last nonzero sample: the zeros after toe-off (about half of a
     # profile sized for the longest step) add nothing
     last = np.empty(prof.shape[0], np.int64)
@@ -93,15 +92,30 @@ def footfall_loads(q, dt, t_td, prof_row, phi, prof):
         # negative-index wraparound, which stops the vectoriser)
         pa = prof[prof_row[f], j0 : j0 + m_end]
         pb = prof[prof_row[f], j0 + 1 : j0 + 1 + m_end]
-        for m in range(m_end):
-            g[m] = (1.0 - w) * pa[m] + w * pb[m]
-        for i in range(nm):
-            p = phi[f, i]
+        # the interpolated force -F = (1 - w) pa + w pb into three modes at a time (one
+        # pass over the profile for them), else mode by mode; a mode whose shape is 0
+        # at the foot is skipped
+        i = 0
+        while i + 3 <= nm and phi[f, i] != 0.0 and phi[f, i + 1] != 0.0 and phi[f, i + 2] != 0.0:
+            p0 = phi[f, i]
+            p1 = phi[f, i + 1]
+            p2 = phi[f, i + 2]
+            q0 = q[i, n0 : n0 + m_end]
+            q1 = q[i + 1, n0 : n0 + m_end]
+            q2 = q[i + 2, n0 : n0 + m_end]
+            for m in range(m_end):
+                g = (1.0 - w) * pa[m] + w * pb[m]
+                q0[m] -= p0 * g
+                q1[m] -= p1 * g
+                q2[m] -= p2 * g
+            i += 3
+        for k in range(i, nm):
+            p = phi[f, k]
             if p == 0.0:
                 continue
-            qv = q[i, n0 : n0 + m_end]
+            qv = q[k, n0 : n0 + m_end]
             for m in range(m_end):
-                qv[m] -= p * g[m]
+                qv[m] -= p * ((1.0 - w) * pa[m] + w * pb[m])
 
 
 _BLK = 512  # samples of a block of harmonic_loads: rotations from per-walker tables
