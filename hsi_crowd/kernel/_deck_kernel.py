@@ -349,25 +349,21 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
                 z = max(z, abs(Ab[m]))
             mw[s] = x
             ma[s] = z
-            # (the coupled kernel's a^2 has three uses, so its sum of squares is not
-            # contracted into a fused multiply-add: here a^2 is also stored, for the ring,
-            # which keeps it a rounded product; w^2 has one use and is contracted there too)
+            # sums of squares and the running ring in one pass (independent chains). The
+            # coupled kernel's a^2 has three uses (sum, ring sum, ring), so none of them is
+            # contracted into a fused multiply-add: here too (without a window, a^2 is
+            # stored for that); w^2 has one use and is contracted there and here.
             x = sw[s]
             z = sa[s]
-            for m in range(nb):
-                x += Wb[m] * Wb[m]
-                a2 = Ab[m] * Ab[m]
-                A2[m] = a2
-                z += a2
-            sw[s] = x
-            sa[s] = z
             if nwin > 0:
                 r = rs[s]
                 rm = mr[s]
                 rg = ring[s]
                 ir = ir0
                 for m in range(nb):
-                    a2 = A2[m]
+                    x += Wb[m] * Wb[m]
+                    a2 = Ab[m] * Ab[m]
+                    z += a2
                     r += a2 - rg[ir]
                     rg[ir] = a2
                     ir += 1
@@ -380,6 +376,14 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
                         rm = max(rm, r)
                 rs[s] = r
                 mr[s] = rm
+            else:
+                for m in range(nb):
+                    x += Wb[m] * Wb[m]
+                    a2 = Ab[m] * Ab[m]
+                    A2[m] = a2
+                    z += a2
+            sw[s] = x
+            sa[s] = z
             if record:
                 for m in range(nb):
                     rec[b0 + m, 2 * s] = Wb[m]
