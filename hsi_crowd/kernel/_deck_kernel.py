@@ -280,8 +280,8 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
     Y = np.empty((nm, _SBLK))
     A = np.empty((nm, _SBLK))
     Z = np.empty((nm, _SBLK))  # Im w
-    Wb = np.empty(_SBLK)
-    Ab = np.empty(_SBLK)
+    Wb = np.empty((nst, _SBLK))
+    Ab = np.empty((nst, _SBLK))
     A2 = np.empty(_SBLK)
     ir0 = 0  # ring slot of the block's first sample
     for b0 in range(0, ns, _SBLK):
@@ -332,62 +332,79 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
                 v = lr * Yi[m] - li * Zi[m]  # Re(lambda w)
                 Ai[m] = qi[m] / M - k1 * v - k2 * Yi[m]
         for s in range(nst):
+            Ws = Wb[s]
+            As = Ab[s]
             for m in range(nb):
-                Wb[m] = 0.0
-                Ab[m] = 0.0
+                Ws[m] = 0.0
+                As[m] = 0.0
             for i in range(nm):
                 p = phi_st[s, i]
                 Yi = Y[i]
                 Ai = A[i]
                 for m in range(nb):
-                    Wb[m] += p * Yi[m]
-                    Ab[m] += p * Ai[m]
+                    Ws[m] += p * Yi[m]
+                    As[m] += p * Ai[m]
             x = mw[s]
             z = ma[s]
             for m in range(nb):
-                x = max(x, abs(Wb[m]))
-                z = max(z, abs(Ab[m]))
+                x = max(x, abs(Ws[m]))
+                z = max(z, abs(As[m]))
             mw[s] = x
             ma[s] = z
-            # sums of squares and the running ring in one pass (independent chains). The
-            # coupled kernel's a^2 has three uses (sum, ring sum, ring), so none of them is
-            # contracted into a fused multiply-add: here too (without a window, a^2 is
-            # stored for that); w^2 has one use and is contracted there and here.
-            x = sw[s]
-            z = sa[s]
-            if nwin > 0:
-                r = rs[s]
-                rm = mr[s]
-                rg = ring[s]
+            if record:
+                for m in range(nb):
+                    rec[b0 + m, 2 * s] = Ws[m]
+                    rec[b0 + m, 2 * s + 1] = As[m]
+        # sums of squares and the running ring in one pass, two stations at a time
+        # (independent chains). The coupled kernel's a^2 has three uses (sum, ring sum,
+        # ring), so none of them is contracted into a fused multiply-add: here too
+        # (without a window, a^2 is stored for that); w^2 has one use and is contracted
+        # there and here.
+        if nwin > 0:
+            for s in range(0, nst, 2):
+                t = min(s + 1, nst - 1)  # (a last odd station is run twice, alike)
+                Ws, As, rg = Wb[s], Ab[s], ring[s]
+                Wt, At, rh = Wb[t], Ab[t], ring[t]
+                x, z, r, rm = sw[s], sa[s], rs[s], mr[s]
+                x1, z1, r1, rm1 = sw[t], sa[t], rs[t], mr[t]
                 ir = ir0
                 for m in range(nb):
-                    x += Wb[m] * Wb[m]
-                    a2 = Ab[m] * Ab[m]
+                    x += Ws[m] * Ws[m]
+                    x1 += Wt[m] * Wt[m]
+                    a2 = As[m] * As[m]
+                    b2 = At[m] * At[m]
                     z += a2
+                    z1 += b2
                     r += a2 - rg[ir]
+                    r1 += b2 - rh[ir]
                     rg[ir] = a2
+                    rh[ir] = b2
                     ir += 1
                     if ir == nwin:
                         ir = 0
                         r = 0.0
+                        r1 = 0.0
                         for k in range(nwin):
                             r += rg[k]
+                            r1 += rh[k]
                     if b0 + m + 1 >= nwin:
                         rm = max(rm, r)
-                rs[s] = r
-                mr[s] = rm
-            else:
+                        rm1 = max(rm1, r1)
+                sw[t], sa[t], rs[t], mr[t] = x1, z1, r1, rm1
+                sw[s], sa[s], rs[s], mr[s] = x, z, r, rm
+        else:
+            for s in range(nst):
+                Ws = Wb[s]
+                As = Ab[s]
+                x = sw[s]
+                z = sa[s]
                 for m in range(nb):
-                    x += Wb[m] * Wb[m]
-                    a2 = Ab[m] * Ab[m]
+                    x += Ws[m] * Ws[m]
+                    a2 = As[m] * As[m]
                     A2[m] = a2
                     z += a2
-            sw[s] = x
-            sa[s] = z
-            if record:
-                for m in range(nb):
-                    rec[b0 + m, 2 * s] = Wb[m]
-                    rec[b0 + m, 2 * s + 1] = Ab[m]
+                sw[s] = x
+                sa[s] = z
         if nwin > 0:
             ir0 = (ir0 + nb) % nwin
     for s in range(nst):
