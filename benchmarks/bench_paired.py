@@ -11,21 +11,24 @@ start and end. Also for the calibrated population ("measured_force"), whose walk
 footfalls come with their calibration.
 
     python benchmarks/bench_paired.py --ref-deck /tmp/deck_kernel_main.py [--ref-paired /tmp/paired_main.py]
+        [--ref-gait /tmp/gait_main.py]
 
 (``git show main:hsi_crowd/kernel/_deck_kernel.py > /tmp/deck_kernel_main.py``, and the
-same of ``hsi_crowd/simulate/paired.py``) instead times the pieces of the paired models
-A/B against those reference copies, on the inputs of a real realization of the study
-(captured from one call of ``paired_statistics``): milliseconds per call of
-``footfall_loads``, ``harmonic_loads``, ``modal_statistics`` (under each model's loads),
-``paired_statistics`` whole (the pieces and the Python glue), the footfalls
-(``crowd_footfalls``, from the family's table) and whole realizations, ``--pairs`` pairs
-each in ABBA order in one process, every pair's ratio ref/new (> 1: new is faster) beside
-the medians; and checks that both sides give bitwise the same modal loads and statistics.
+same of ``hsi_crowd/simulate/paired.py`` and ``hsi_crowd/model/gait.py``) instead times the
+pieces of the paired models A/B against those reference copies, on the inputs of a real
+realization of the study (captured from one call of ``paired_statistics``): milliseconds
+per call of ``footfall_loads``, ``harmonic_loads``, ``modal_statistics`` (under each
+model's loads), ``paired_statistics`` whole (the pieces and the Python glue), the footfalls
+(``crowd_footfalls``, from the family's table), the gait lookup of the crowd draw
+(``GaitTable.gaits``) and whole realizations, ``--pairs`` pairs each in ABBA order in one
+process, every pair's ratio ref/new (> 1: new is faster) beside the medians; and checks
+that both sides give bitwise the same modal loads, statistics and gaits.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import importlib.util
 import os
@@ -174,17 +177,56 @@ def _call(K, name, a):
     return dt, (out if out is not None else q)
 
 
-def pieces(study, ref_deck, ref_paired, pairs, index=1):
+class _Side:
+    """One side of the A/B: a deck kernel module, a paired module, GaitTable.gaits."""
+
+    def __init__(self, K, P, gaits):
+        self.K, self.P, self.gaits = K, P, gaits
+
+    @contextlib.contextmanager
+    def active(self):
+        """Route the package through this side (the engine's deck kernel, the crowd's
+        paired functions, the gait table's gait lookup)."""
+        from hsi_crowd.kernel import engine
+        from hsi_crowd.model.gait import GaitTable
+        from hsi_crowd.simulate import crowd as CS
+
+        saved = engine.DKL, CS.paired_statistics, CS.footfall_table, GaitTable.gaits
+        engine.DKL, CS.paired_statistics, CS.footfall_table = self.K, self.P.paired_statistics, self.P.footfall_table
+        GaitTable.gaits = self.gaits
+        try:
+            yield
+        finally:
+            engine.DKL, CS.paired_statistics, CS.footfall_table, GaitTable.gaits = saved
+
+
+def pieces(study, ref_deck, ref_paired, ref_gait, pairs, index=1):
     """A/B of the paired models' pieces: the reference copies against the package's."""
     from hsi_crowd.kernel import _deck_kernel as DKn
-    from hsi_crowd.kernel import engine
+    from hsi_crowd.model import gait as Gn
     from hsi_crowd.simulate import crowd as CS
     from hsi_crowd.simulate import paired as Pn
-    from hsi_crowd.study.realization import run_realization
+    from hsi_crowd.study.realization import realization_rng, run_realization
 
-    DKr = _load_file(ref_deck, "ref_")
-    Pr = _load_file(ref_paired, "ref_") if ref_paired else Pn
+    new = _Side(DKn, Pn, Gn.GaitTable.gaits)
+    ref = _Side(
+        _load_file(ref_deck, "ref_"),
+        _load_file(ref_paired, "ref_") if ref_paired else Pn,
+        _load_file(ref_gait, "ref_").GaitTable.gaits if ref_gait else Gn.GaitTable.gaits,
+    )
     d, wa, ff, args, calls = _capture(study, index)
+    # the gait lookup of the realization's crowd draw (its table and angles)
+    seen = []
+
+    def spy(table, theta0, check_tol=1e-6):
+        seen.append((table, np.array(theta0, float)))
+        return new.gaits(table, theta0, check_tol)
+
+    Gn.GaitTable.gaits = spy
+    try:
+        CS.draw_crowd(study.crowd, solver=study.solver, seed=realization_rng(study, index))
+    finally:
+        Gn.GaitTable.gaits = new.gaits
     # modal_statistics runs on each model's loads (the q each load call left)
     ms = [a for n, a in calls if n == "modal_statistics"]
     loads = [(n, a) for n, a in calls if n != "modal_statistics"]
@@ -196,59 +238,52 @@ def pieces(study, ref_deck, ref_paired, pairs, index=1):
     same = True
     for name, a in cases:
         fn = name.split()[0]
-        same &= bool(np.array_equal(_call(DKr, fn, a)[1], _call(DKn, fn, a)[1]))
+        same &= bool(np.array_equal(_call(ref.K, fn, a)[1], _call(new.K, fn, a)[1]))
+    g_ref, g_new = (S.gaits(*seen[0]) if seen else {} for S in (ref, new))
+    same_g = all(np.array_equal(g_ref[k], g_new[k], equal_nan=True) for k in g_ref)
     print(
         f"  realization {index}: {wa.n} walkers, {calls[0][1][0].shape[1]} samples, {calls[0][1][0].shape[0]} modes; "
-        f"reference and new pieces bitwise equal: {same}"
+        f"reference and new pieces bitwise equal: {same}, gaits: {same_g}"
     )
 
-    def whole(P, K):
-        saved = engine.DKL
-        engine.DKL = K
-        try:
+    def timed(S, f):
+        with S.active():
             t0 = time.perf_counter()
-            P.paired_statistics(study.bridge, wa, ff, study.paired, study.solver, study.stations, **args)
+            f()
             return time.perf_counter() - t0
-        finally:
-            engine.DKL = saved
 
-    def footfalls(P, K):
-        saved = CS.footfall_table
-        CS.footfall_table = P.footfall_table
-        try:
-            t0 = time.perf_counter()
-            CS.crowd_footfalls(d, study.population, study.solver)
-            return time.perf_counter() - t0
-        finally:
-            CS.footfall_table = saved
-
-    def realization(P, K, i):
-        saved = engine.DKL, CS.paired_statistics, CS.footfall_table
-        engine.DKL, CS.paired_statistics, CS.footfall_table = K, P.paired_statistics, P.footfall_table
-        try:
-            t0 = time.perf_counter()
-            run_realization(study, i)
-            return time.perf_counter() - t0
-        finally:
-            engine.DKL, CS.paired_statistics, CS.footfall_table = saved
-
-    rows = [(name, (lambda K, P, i, fn=name.split()[0], a=a: _call(K, fn, a)[0])) for name, a in cases]
-    rows.append(("paired_statistics (both models, glue)", lambda K, P, i: whole(P, K)))
-    rows.append(("crowd_footfalls (footfall table)", lambda K, P, i: footfalls(P, K)))
-    rows.append(("realization (whole)", lambda K, P, i: realization(P, K, index + 1 + i)))
+    rows = [(name, (lambda S, i, fn=name.split()[0], a=a: _call(S.K, fn, a)[0])) for name, a in cases]
+    rows.append(
+        (
+            "paired_statistics (both models, glue)",
+            lambda S, i: timed(
+                S,
+                lambda: S.P.paired_statistics(study.bridge, wa, ff, study.paired, study.solver, study.stations, **args),
+            ),
+        )
+    )
+    rows.append(
+        (
+            "crowd_footfalls (footfall table)",
+            lambda S, i: timed(S, lambda: CS.crowd_footfalls(d, study.population, study.solver)),
+        )
+    )
+    if seen:
+        rows.append((f"GaitTable.gaits ({seen[0][1].size} walkers)", lambda S, i: timed(S, lambda: S.gaits(*seen[0]))))
+    rows.append(("realization (whole)", lambda S, i: timed(S, lambda: run_realization(study, index + 1 + i))))
     for _, f in rows:  # warm: compile both, build the tables
-        f(DKr, Pr, 0), f(DKn, Pn, 0)
-    print(f"  {'piece':40s} {'ref ms':>9s} {'new ms':>9s} {'ratio':>7s}   ratios of the {pairs} ABBA pairs")
+        f(ref, 0), f(new, 0)
+    print(f"  {'piece':40s} {'ref ms':>9s} {'new ms':>9s} {'ratio':>7s}   ratios ref/new of the {pairs} ABBA pairs")
     for name, f in rows:
-        ref, new = [], []
+        tr, tn = [], []
         for i in range(pairs):
             if i % 2 == 0:
-                ref.append(f(DKr, Pr, i)), new.append(f(DKn, Pn, i))
+                tr.append(f(ref, i)), tn.append(f(new, i))
             else:
-                new.append(f(DKn, Pn, i)), ref.append(f(DKr, Pr, i))
-        r = [a / b for a, b in zip(ref, new)]
+                tn.append(f(new, i)), tr.append(f(ref, i))
+        r = [a / b for a, b in zip(tr, tn)]
         print(
-            f"  {name:40s} {1e3 * statistics.median(ref):9.2f} {1e3 * statistics.median(new):9.2f} "
+            f"  {name:40s} {1e3 * statistics.median(tr):9.2f} {1e3 * statistics.median(tn):9.2f} "
             f"{statistics.median(r):7.2f}   " + " ".join(f"{x:.2f}" for x in r)
         )
 
@@ -259,12 +294,13 @@ def main(argv=None):
     ap.add_argument("--study", default="pipelines/study_setra_III.toml")
     ap.add_argument("--ref-deck", help="file copy of a reference hsi_crowd/kernel/_deck_kernel.py: A/B of the pieces")
     ap.add_argument("--ref-paired", help="file copy of a reference hsi_crowd/simulate/paired.py (with --ref-deck)")
+    ap.add_argument("--ref-gait", help="file copy of a reference hsi_crowd/model/gait.py (with --ref-deck)")
     args = ap.parse_args(argv)
     print(host_probe.describe(host_probe.scalar_flops()))
     st = load_study(args.study)
     if args.ref_deck:
         print(f"{st.name}: the paired models' pieces, reference against new, {args.pairs} ABBA pairs:")
-        pieces(st, args.ref_deck, args.ref_paired, args.pairs)
+        pieces(st, args.ref_deck, args.ref_paired, args.ref_gait, args.pairs)
         print(host_probe.describe(host_probe.scalar_flops()))
         return
     print(f"{st.name} (population {type(st.population).__name__}), {args.pairs} ABBA pairs:")
