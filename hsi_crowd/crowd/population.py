@@ -21,6 +21,7 @@ Conventions
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 
@@ -112,14 +113,22 @@ class Distribution:
         return distribution_from_dict(d)
 
 
+@functools.lru_cache(maxsize=256)
+def _frozen(dist):
+    """``dist.frozen()``, built once per distinct distribution (the distributions are
+    frozen dataclasses, equal and hashable by their parameters): freezing a scipy.stats
+    distribution builds its docstring, about a millisecond at every draw before."""
+    return dist.frozen()
+
+
 class _Continuous(Distribution):
     """A distribution backed by a frozen ``scipy.stats`` distribution (``frozen()``)."""
 
     def ppf(self, u):
-        return self.frozen().ppf(u)
+        return _frozen(self).ppf(u)
 
     def cdf(self, x):
-        return self.frozen().cdf(x)
+        return _frozen(self).cdf(x)
 
 
 @dataclass(frozen=True)
@@ -261,10 +270,11 @@ class Truncated(Distribution):
                 "probability of the base distribution (in double precision)",
             )
 
+    @functools.lru_cache(maxsize=256)  # noqa: B019 (frozen and hashable: the cache keys on the parameters)
     def _ends(self):
         """The ends as cdf values ``(F(low), F(high), False)``, or, for precision in the upper
         tail, as survival values ``(S(high), S(low), True)``; the truncated mass is their difference."""
-        f = self.base.frozen()
+        f = _frozen(self.base)
         if float(f.cdf(self.low)) > 0.5:
             return float(f.sf(self.high)), float(f.sf(self.low)), True
         return float(f.cdf(self.low)), float(f.cdf(self.high)), False
@@ -273,12 +283,12 @@ class Truncated(Distribution):
         return self.base.frozen()
 
     def ppf(self, u):
-        (a, b, upper), f, u = self._ends(), self.base.frozen(), np.asarray(u, float)
+        (a, b, upper), f, u = self._ends(), _frozen(self.base), np.asarray(u, float)
         x = f.isf(b - u * (b - a)) if upper else f.ppf(a + u * (b - a))
         return np.clip(x, self.low, self.high)
 
     def cdf(self, x):
-        (a, b, upper), f = self._ends(), self.base.frozen()
+        (a, b, upper), f = self._ends(), _frozen(self.base)
         x = np.clip(np.asarray(x, float), self.low, self.high)
         return (b - f.sf(x)) / (b - a) if upper else (f.cdf(x) - a) / (b - a)
 
