@@ -193,7 +193,8 @@ def apex_map(z0, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverS
         *_solver_args(solver),
         out,
     )
-    return {_APEX[i]: float(out[i]) for i in range(_NAM)}
+    v = out.tolist()  # (Python floats: one conversion, not one numpy scalar per row)
+    return {_APEX[i]: v[i] for i in range(_NAM)}
 
 
 def footfalls(
