@@ -10,19 +10,20 @@ load assemblies, the modal integration) of one realization, and the host probe a
 start and end. Also for the calibrated population ("measured_force"), whose walkers'
 footfalls come with their calibration.
 
-    python benchmarks/bench_paired.py --ref-deck /tmp/deck_kernel_main.py [--ref-paired /tmp/paired_main.py]
-        [--ref-gait /tmp/gait_main.py]
+    python benchmarks/bench_paired.py --ref-tree /tmp/ref_main
 
-(``git show main:hsi_crowd/kernel/_deck_kernel.py > /tmp/deck_kernel_main.py``, and the
-same of ``hsi_crowd/simulate/paired.py`` and ``hsi_crowd/model/gait.py``) instead times the
-pieces of the paired models A/B against those reference copies, on the inputs of a real
-realization of the study (captured from one call of ``paired_statistics``): milliseconds
-per call of ``footfall_loads``, ``harmonic_loads``, ``modal_statistics`` (under each
-model's loads), ``paired_statistics`` whole (the pieces and the Python glue), the footfalls
+(``mkdir /tmp/ref_main && git archive main hsi_crowd | tar -x -C /tmp/ref_main``: the
+reference's ``_deck_kernel.py``, ``paired.py``, ``gait.py``, ``engine.py`` and
+``population.py``, loaded as modules of their own) instead times the pieces of the paired
+models A/B against those reference copies, on the inputs of a real realization of the
+study (captured from one call of ``paired_statistics``): milliseconds per call of
+``footfall_loads``, ``harmonic_loads``, ``modal_statistics`` (under each model's loads),
+``paired_statistics`` whole (the pieces and the Python glue), the footfalls
 (``crowd_footfalls``, from the family's table), the gait lookup of the crowd draw
 (``GaitTable.gaits``) and whole realizations, ``--pairs`` pairs each in ABBA order in one
 process, every pair's ratio ref/new (> 1: new is faster) beside the medians; and checks
-that both sides give bitwise the same modal loads, statistics and gaits.
+that both sides give bitwise the same modal loads, statistics and gaits. (The interacting
+kernel is the package's on both sides.)
 """
 
 from __future__ import annotations
@@ -177,56 +178,98 @@ def _call(K, name, a):
     return dt, (out if out is not None else q)
 
 
-class _Side:
-    """One side of the A/B: a deck kernel module, a paired module, GaitTable.gaits."""
+#: the package files a reference tree supplies, as (module, file under the tree)
+_REF_FILES = {
+    "deck": "hsi_crowd/kernel/_deck_kernel.py",
+    "paired": "hsi_crowd/simulate/paired.py",
+    "gait": "hsi_crowd/model/gait.py",
+    "engine": "hsi_crowd/kernel/engine.py",
+    "population": "hsi_crowd/crowd/population.py",
+}
 
-    def __init__(self, K, P, gaits):
-        self.K, self.P, self.gaits = K, P, gaits
+
+class _Side:
+    """One side of the A/B: the deck kernel module and the Python functions it is compared
+    by (paired models, gait lookup, apex-map wrapper, distributions), as patches of the
+    package's objects."""
+
+    def __init__(self, K, patches):
+        self.K = K
+        self.patches = patches  # [(object, attribute, value)]
+        self.get = {(id(o), a): v for o, a, v in patches}
+
+    def value(self, obj, attr):
+        return self.get.get((id(obj), attr), getattr(obj, attr))
 
     @contextlib.contextmanager
     def active(self):
-        """Route the package through this side (the engine's deck kernel, the crowd's
-        paired functions, the gait table's gait lookup)."""
-        from hsi_crowd.kernel import engine
-        from hsi_crowd.model.gait import GaitTable
-        from hsi_crowd.simulate import crowd as CS
-
-        saved = engine.DKL, CS.paired_statistics, CS.footfall_table, GaitTable.gaits
-        engine.DKL, CS.paired_statistics, CS.footfall_table = self.K, self.P.paired_statistics, self.P.footfall_table
-        GaitTable.gaits = self.gaits
+        """Route the package through this side."""
+        saved = [(o, a, getattr(o, a)) for o, a, _ in self.patches]
+        for o, a, v in self.patches:
+            setattr(o, a, v)
         try:
             yield
         finally:
-            engine.DKL, CS.paired_statistics, CS.footfall_table, GaitTable.gaits = saved
+            for o, a, v in saved:
+                setattr(o, a, v)
 
 
-def pieces(study, ref_deck, ref_paired, ref_gait, pairs, index=1):
-    """A/B of the paired models' pieces: the reference copies against the package's."""
+def _sides(tree):
+    """The package's side and the reference tree's (file copies loaded apart)."""
+    from hsi_crowd.crowd import population as Pop
+    from hsi_crowd.kernel import _deck_kernel as DKn
+    from hsi_crowd.kernel import engine
+    from hsi_crowd.model.gait import GaitTable
+    from hsi_crowd.simulate import crowd as CS
+    from hsi_crowd.simulate import paired as Pn
+
+    R = {k: _load_file(os.path.join(tree, f), f"ref_{k}_") for k, f in _REF_FILES.items()}
+
+    def patches(K, P, G, E, D):
+        return [
+            (engine, "DKL", K),
+            (CS, "paired_statistics", P.paired_statistics),
+            (CS, "footfall_table", P.footfall_table),
+            (GaitTable, "gaits", G.GaitTable.gaits),
+            (engine, "apex_map", E.apex_map),
+            (Pop._Continuous, "ppf", D._Continuous.ppf),
+            (Pop._Continuous, "cdf", D._Continuous.cdf),
+            (Pop.Truncated, "_ends", D.Truncated._ends),
+            (Pop.Truncated, "ppf", D.Truncated.ppf),
+            (Pop.Truncated, "cdf", D.Truncated.cdf),
+        ]
+
+    from hsi_crowd.model import gait as Gn
+
+    new = _Side(DKn, patches(DKn, Pn, Gn, engine, Pop))
+    ref = _Side(R["deck"], patches(R["deck"], R["paired"], R["gait"], R["engine"], R["population"]))
+    return ref, new
+
+
+def pieces(study, tree, pairs, index=1):
+    """A/B of the paired models' pieces and of the realization: a reference tree's copies
+    of the files against the package's."""
     from hsi_crowd.kernel import _deck_kernel as DKn
     from hsi_crowd.model import gait as Gn
     from hsi_crowd.simulate import crowd as CS
-    from hsi_crowd.simulate import paired as Pn
     from hsi_crowd.study.realization import realization_rng, run_realization
 
-    new = _Side(DKn, Pn, Gn.GaitTable.gaits)
-    ref = _Side(
-        _load_file(ref_deck, "ref_"),
-        _load_file(ref_paired, "ref_") if ref_paired else Pn,
-        _load_file(ref_gait, "ref_").GaitTable.gaits if ref_gait else Gn.GaitTable.gaits,
-    )
+    ref, new = _sides(tree)
     d, wa, ff, args, calls = _capture(study, index)
     # the gait lookup of the realization's crowd draw (its table and angles)
     seen = []
 
+    gaits = Gn.GaitTable.gaits
+
     def spy(table, theta0, check_tol=1e-6):
         seen.append((table, np.array(theta0, float)))
-        return new.gaits(table, theta0, check_tol)
+        return gaits(table, theta0, check_tol)
 
     Gn.GaitTable.gaits = spy
     try:
         CS.draw_crowd(study.crowd, solver=study.solver, seed=realization_rng(study, index))
     finally:
-        Gn.GaitTable.gaits = new.gaits
+        Gn.GaitTable.gaits = gaits
     # modal_statistics runs on each model's loads (the q each load call left)
     ms = [a for n, a in calls if n == "modal_statistics"]
     loads = [(n, a) for n, a in calls if n != "modal_statistics"]
@@ -239,7 +282,7 @@ def pieces(study, ref_deck, ref_paired, ref_gait, pairs, index=1):
     for name, a in cases:
         fn = name.split()[0]
         same &= bool(np.array_equal(_call(ref.K, fn, a)[1], _call(new.K, fn, a)[1]))
-    g_ref, g_new = (S.gaits(*seen[0]) if seen else {} for S in (ref, new))
+    g_ref, g_new = (S.value(Gn.GaitTable, "gaits")(*seen[0]) if seen else {} for S in (ref, new))
     same_g = all(np.array_equal(g_ref[k], g_new[k], equal_nan=True) for k in g_ref)
     print(
         f"  realization {index}: {wa.n} walkers, {calls[0][1][0].shape[1]} samples, {calls[0][1][0].shape[0]} modes; "
@@ -258,7 +301,7 @@ def pieces(study, ref_deck, ref_paired, ref_gait, pairs, index=1):
             "paired_statistics (both models, glue)",
             lambda S, i: timed(
                 S,
-                lambda: S.P.paired_statistics(study.bridge, wa, ff, study.paired, study.solver, study.stations, **args),
+                lambda: CS.paired_statistics(study.bridge, wa, ff, study.paired, study.solver, study.stations, **args),
             ),
         )
     )
@@ -269,7 +312,12 @@ def pieces(study, ref_deck, ref_paired, ref_gait, pairs, index=1):
         )
     )
     if seen:
-        rows.append((f"GaitTable.gaits ({seen[0][1].size} walkers)", lambda S, i: timed(S, lambda: S.gaits(*seen[0]))))
+        rows.append(
+            (
+                f"GaitTable.gaits ({seen[0][1].size} walkers)",
+                lambda S, i: timed(S, lambda: Gn.GaitTable.gaits(*seen[0])),
+            )
+        )
     rows.append(("realization (whole)", lambda S, i: timed(S, lambda: run_realization(study, index + 1 + i))))
     for _, f in rows:  # warm: compile both, build the tables
         f(ref, 0), f(new, 0)
@@ -292,15 +340,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=8)
     ap.add_argument("--study", default="pipelines/study_setra_III.toml")
-    ap.add_argument("--ref-deck", help="file copy of a reference hsi_crowd/kernel/_deck_kernel.py: A/B of the pieces")
-    ap.add_argument("--ref-paired", help="file copy of a reference hsi_crowd/simulate/paired.py (with --ref-deck)")
-    ap.add_argument("--ref-gait", help="file copy of a reference hsi_crowd/model/gait.py (with --ref-deck)")
+    ap.add_argument("--ref-tree", help="folder with a reference copy of the package's files: A/B of the pieces")
     args = ap.parse_args(argv)
     print(host_probe.describe(host_probe.scalar_flops()))
     st = load_study(args.study)
-    if args.ref_deck:
+    if args.ref_tree:
         print(f"{st.name}: the paired models' pieces, reference against new, {args.pairs} ABBA pairs:")
-        pieces(st, args.ref_deck, args.ref_paired, args.ref_gait, args.pairs)
+        pieces(st, args.ref_tree, args.pairs)
         print(host_probe.describe(host_probe.scalar_flops()))
         return
     print(f"{st.name} (population {type(st.population).__name__}), {args.pairs} ABBA pairs:")
