@@ -610,9 +610,11 @@ def _log_event(EVLOG, C, t, j, kind, x, slot):
 def _station_sample(ST, ring, ir, s, nwin, phi_st, Y, A, nm):
     """One grid sample of station s: w and a from the modal displacements Y and
     accelerations A, their peaks and sums of squares, the sample count, and a^2 into
-    slot ir of the running-RMS ring (nwin > 0). Returns (w, a). Shared by the coupled
-    kernel and the deck-alone kernel (hsi_crowd._deck_kernel), so that the HSI and the
-    paired models' statistics are one computation."""
+    slot ir of the running-RMS ring (nwin > 0). Returns (w, a). The deck-alone kernel
+    (:func:`hsi_crowd.kernel._deck_kernel.modal_statistics`) restates this update in
+    block form for the paired models, bitwise the same numbers (its FMA choices copied;
+    tests/validation/cross_implementation/test_paired.py restates this function and
+    checks both): change one, change the other."""
     w = 0.0
     acc = 0.0
     for i in range(nm):
