@@ -1701,6 +1701,129 @@ def _rk4_walkers(stage, h, nv, WS, WV):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
+    """One walker (slot 0), RK4, a whole interval whose first stage is known: the stages
+    2-4 and the evaluation at the end in one block, the walker's state kept in registers
+    (the stage loop of _steps passes it through the rows of WS at every stage). The
+    arithmetic is that of _interval_start, the scalar branch of _evaluate and
+    _rk4_walkers, operation for operation (bitwise the same results: the walker path is
+    compiled strictly), and the rows are left as the stage loop leaves them."""
+    om, xi, Mm, tab = deck
+    nm = om.shape[0]
+    A0 = DV[DK_A0]
+    SY = DV[DK_SY]
+    SV = DV[DK_SV]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
+    DA = DV[DK_DA]
+    su = WS[WS_U, 0]
+    sz = WS[WS_Z, 0]
+    sud = WS[WS_UD, 0]
+    szd = WS[WS_ZD, 0]
+    k1u = WS[WS_K1U, 0]
+    k1z = WS[WS_K1Z, 0]
+    xl = WS[WS_XL, 0]
+    xt = WS[WS_XT, 0]
+    k = WS[WS_K, 0]
+    l0 = WS[WS_L0, 0]
+    c = WS[WS_C, 0]
+    ds = WS[WS_DS, 0]
+    ltd = WS[WS_LTD, 0]
+    iden = WS[WS_IDEN, 0]
+    im = WS[WS_IM, 0]
+    fch = WS[WS_FC, 0]
+    wgt = h / 6.0
+    cn = 0.5 * h
+    u1 = su + wgt * sud
+    z1 = sz + wgt * szd
+    ud1 = sud + wgt * k1u
+    zd1 = szd + wgt * k1z
+    eu = su + cn * sud
+    ez = sz + cn * szd
+    eud = sud + cn * k1u
+    ezd = szd + cn * k1z
+    for i in range(nm):
+        Y1[i] = Yb[i] + wgt * Vb[i]
+        V1[i] = Vb[i] + wgt * A0[i]
+        SY[i] = Yb[i] + cn * Vb[i]
+        SV[i] = Vb[i] + cn * A0[i]
+    dudd = 0.0
+    dzdd = 0.0
+    plz = 0.0
+    ptz = 0.0
+    L = 0.0
+    Lt = 0.0
+    espr = 0.0
+    fcv = 0.0
+    for stage in range(STAGE_2, STAGE_END + 1):
+        upd = stage != STAGE_END
+        if not upd:
+            eu = u1
+            ez = z1
+            eud = ud1
+            ezd = zd1
+            for i in range(nm):
+                SY[i] = Y1[i]
+                SV[i] = V1[i]
+        wl = 0.0
+        wdl = 0.0
+        wt = 0.0
+        wdt = 0.0
+        for i in range(nm):
+            p = PL[i, 0]
+            q = PT[i, 0]
+            wl += p * SY[i]
+            wdl += p * SV[i]
+            wt += q * SY[i]
+            wdt += q * SV[i]
+        fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(eu, ez, eud, ezd, xl, wl, wdl, xt, wt, wdt, k, l0, c,
+                                                            ds, ltd, iden)
+        if cont:
+            fcv = _f_continuous(pdiss, pdeck, eud)
+        else:
+            fcv = fch
+        dudd = (fx + fcv) * im
+        dzdd = fz * im - G
+        wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
+        cn = 0.5 * h if stage == STAGE_2 else h
+        for i in range(nm):
+            qi = 0.0 - (plz * PL[i, 0] + ptz * PT[i, 0])
+            da = qi / Mm[i] - 2.0 * xi[i] * om[i] * SV[i] - om[i] * om[i] * SY[i]
+            DA[i] = da
+            if upd:
+                vs = SV[i]
+                Y1[i] += wgt * vs
+                V1[i] += wgt * da
+                SY[i] = Yb[i] + cn * vs
+                SV[i] = Vb[i] + cn * da
+        if upd:
+            u1 += wgt * eud
+            z1 += wgt * ezd
+            ud1 += wgt * dudd
+            zd1 += wgt * dzdd
+            eu = su + cn * eud
+            ez = sz + cn * ezd
+            eud = sud + cn * dudd
+            ezd = szd + cn * dzdd
+    WS[WS_SU, 0] = eu
+    WS[WS_SZ, 0] = ez
+    WS[WS_SUD, 0] = eud
+    WS[WS_SZD, 0] = ezd
+    WS[WS_U1, 0] = u1
+    WS[WS_Z1, 0] = z1
+    WS[WS_UD1, 0] = ud1
+    WS[WS_ZD1, 0] = zd1
+    WS[WS_DUDD, 0] = dudd
+    WS[WS_DZDD, 0] = dzdd
+    WS[WS_PLZ, 0] = plz
+    WS[WS_PTZ, 0] = ptz
+    WS[WS_LL, 0] = L
+    WS[WS_LT, 0] = Lt
+    WS[WS_ESPR, 0] = espr
+    WS[WS_FCE, 0] = fcv
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _newmark_iterate(n, WS, WV, DK, DV, nm):
     """One modified Newton-Raphson update of the Newmark end accelerations (the walkers'
     2x2 blocks and the modes' diagonal frozen at the step's start); returns the largest
@@ -1989,6 +2112,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     rk4 = integ == INT_RK4
     # events repaired walker by walker (RK4, crowds of n_repair walkers or more on the deck)
     rep = rk4 and n >= n_repair
+    one_rk4 = rk4 and n == 1 and not rep
     diag = C.shape[0] > NC
     # vectorised loops run over nv >= n slots (a multiple of 8), so that no walker
     # falls into the scalar remainder of a vector loop; the extra slots hold copies
@@ -2039,7 +2163,11 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
             need_init = have_k1
             need_trial = False
             it_nm = 0
-            while True:
+            # (one walker, RK4, first stage known: the whole interval in one block)
+            one = one_rk4 and have_k1 and want_end
+            if one:
+                _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT)
+            while not one:
                 if need_init:
                     need_init = False
                     _interval_start(rk4, h, n, nv, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
