@@ -1742,11 +1742,25 @@ def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
     ez = sz + cn * szd
     eud = sud + cn * k1u
     ezd = szd + cn * k1z
+    # the deck under the feet is summed where the stage's deck state is made (in registers,
+    # in the same order as the stage loop sums it from the rows)
+    wl = 0.0
+    wdl = 0.0
+    wt = 0.0
+    wdt = 0.0
     for i in range(nm):
         Y1[i] = Yb[i] + wgt * Vb[i]
         V1[i] = Vb[i] + wgt * A0[i]
-        SY[i] = Yb[i] + cn * Vb[i]
-        SV[i] = Vb[i] + cn * A0[i]
+        sy = Yb[i] + cn * Vb[i]
+        sv = Vb[i] + cn * A0[i]
+        SY[i] = sy
+        SV[i] = sv
+        p = PL[i, 0]
+        q = PT[i, 0]
+        wl += p * sy
+        wdl += p * sv
+        wt += q * sy
+        wdt += q * sv
     dudd = 0.0
     dzdd = 0.0
     plz = 0.0
@@ -1756,26 +1770,6 @@ def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
     espr = 0.0
     fcv = 0.0
     for stage in range(STAGE_2, STAGE_END + 1):
-        upd = stage != STAGE_END
-        if not upd:
-            eu = u1
-            ez = z1
-            eud = ud1
-            ezd = zd1
-            for i in range(nm):
-                SY[i] = Y1[i]
-                SV[i] = V1[i]
-        wl = 0.0
-        wdl = 0.0
-        wt = 0.0
-        wdt = 0.0
-        for i in range(nm):
-            p = PL[i, 0]
-            q = PT[i, 0]
-            wl += p * SY[i]
-            wdl += p * SV[i]
-            wt += q * SY[i]
-            wdt += q * SV[i]
         fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(eu, ez, eud, ezd, xl, wl, wdl, xt, wt, wdt, k, l0, c,
                                                             ds, ltd, iden)
         if cont:
@@ -1784,23 +1778,50 @@ def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
             fcv = fch
         dudd = (fx + fcv) * im
         dzdd = fz * im - G
+        if stage == STAGE_END:
+            for i in range(nm):
+                qi = 0.0 - (plz * PL[i, 0] + ptz * PT[i, 0])
+                DA[i] = qi / Mm[i] - 2.0 * xi[i] * om[i] * SV[i] - om[i] * om[i] * SY[i]
+            break
         wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
         cn = 0.5 * h if stage == STAGE_2 else h
+        wl = 0.0
+        wdl = 0.0
+        wt = 0.0
+        wdt = 0.0
         for i in range(nm):
             qi = 0.0 - (plz * PL[i, 0] + ptz * PT[i, 0])
-            da = qi / Mm[i] - 2.0 * xi[i] * om[i] * SV[i] - om[i] * om[i] * SY[i]
-            DA[i] = da
-            if upd:
-                vs = SV[i]
-                Y1[i] += wgt * vs
-                V1[i] += wgt * da
-                SY[i] = Yb[i] + cn * vs
-                SV[i] = Vb[i] + cn * da
-        if upd:
-            u1 += wgt * eud
-            z1 += wgt * ezd
-            ud1 += wgt * dudd
-            zd1 += wgt * dzdd
+            vs = SV[i]
+            da = qi / Mm[i] - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * SY[i]
+            y1 = Y1[i] + wgt * vs
+            v1 = V1[i] + wgt * da
+            Y1[i] = y1
+            V1[i] = v1
+            if stage == STAGE_4:
+                # the end evaluation's state
+                sy = y1
+                sv = v1
+            else:
+                sy = Yb[i] + cn * vs
+                sv = Vb[i] + cn * da
+            SY[i] = sy
+            SV[i] = sv
+            p = PL[i, 0]
+            q = PT[i, 0]
+            wl += p * sy
+            wdl += p * sv
+            wt += q * sy
+            wdt += q * sv
+        u1 += wgt * eud
+        z1 += wgt * ezd
+        ud1 += wgt * dudd
+        zd1 += wgt * dzdd
+        if stage == STAGE_4:
+            eu = u1
+            ez = z1
+            eud = ud1
+            ezd = zd1
+        else:
             eu = su + cn * eud
             ez = sz + cn * ezd
             eud = sud + cn * dudd
