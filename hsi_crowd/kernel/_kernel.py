@@ -139,7 +139,8 @@ NC = 11
 
 # station statistics rows
 ST_MAXW, ST_MAXA, ST_SUMW2, ST_SUMA2, ST_MAXRMS, ST_RINGSUM, ST_N = range(7)
-NST = 7
+ST_RINGTOP = 7  # the largest ring sum whose running RMS was taken (below it the RMS cannot be a new maximum)
+NST = 8
 
 # per-pedestrian record columns (time series of one chosen walker)
 RP_U, RP_Z, RP_UD, RP_ZD, RP_UDD, RP_ZDD, RP_GRF0, RP_GRF1, RP_FC, RP_E, RP_PHASE, RP_LEAD = range(12)
@@ -613,9 +614,15 @@ def _station_window(ST, ring, ir, nring, nwin, nst):
             ST[ST_RINGSUM, s] = tot
     if nring >= nwin:
         for s in range(nst):
-            r = math.sqrt(max(ST[ST_RINGSUM, s], 0.0) / nwin)
-            if r > ST[ST_MAXRMS, s]:
-                ST[ST_MAXRMS, s] = r
+            # (sqrt(max(x, 0) / nwin) is non-decreasing in x and the maximum never decreases: a
+            # ring sum not above one already taken cannot give a new maximum, so the division
+            # and the square root are skipped for it; the same maxima as taking every one)
+            x = ST[ST_RINGSUM, s]
+            if x > ST[ST_RINGTOP, s]:
+                ST[ST_RINGTOP, s] = x
+                r = math.sqrt(max(x, 0.0) / nwin)
+                if r > ST[ST_MAXRMS, s]:
+                    ST[ST_MAXRMS, s] = r
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1701,13 +1708,17 @@ def _rk4_walkers(stage, h, nv, WS, WV):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
+def _walker_rk4(h, cont, fch, k1u, WS, DV, deck, Yb, Vb, PL, PT):
     """One walker (slot 0), RK4, a whole interval whose first stage is known: the stages
     2-4 and the evaluation at the end in one block, the walker's state kept in registers
     (the stage loop of _steps passes it through the rows of WS at every stage). The
     arithmetic is that of _interval_start, the scalar branch of _evaluate and
     _rk4_walkers, operation for operation (bitwise the same results: the walker path is
-    compiled strictly), and the rows are left as the stage loop leaves them."""
+    compiled strictly). The start state is in the rows of WS but for the held control
+    force fch and the first stage's u'' k1u (given: _walker_steps takes them before the
+    grid point writes them); the modes' rows are left as the stage loop leaves them.
+    Returns the end state (u, z, u', z'), its accelerations, the legs' vertical forces and
+    lengths, the spring energy and the control force of the end evaluation."""
     om, xi, Mm, tab = deck
     nm = om.shape[0]
     A0 = DV[DK_A0]
@@ -1720,7 +1731,6 @@ def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
     sz = WS[WS_Z, 0]
     sud = WS[WS_UD, 0]
     szd = WS[WS_ZD, 0]
-    k1u = WS[WS_K1U, 0]
     k1z = WS[WS_K1Z, 0]
     xl = WS[WS_XL, 0]
     xt = WS[WS_XT, 0]
@@ -1731,7 +1741,6 @@ def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
     ltd = WS[WS_LTD, 0]
     iden = WS[WS_IDEN, 0]
     im = WS[WS_IM, 0]
-    fch = WS[WS_FC, 0]
     wgt = h / 6.0
     cn = 0.5 * h
     u1 = su + wgt * sud
@@ -1826,10 +1835,18 @@ def _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT):
             ez = sz + cn * ezd
             eud = sud + cn * dudd
             ezd = szd + cn * dzdd
-    WS[WS_SU, 0] = eu
-    WS[WS_SZ, 0] = ez
-    WS[WS_SUD, 0] = eud
-    WS[WS_SZD, 0] = ezd
+    return u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _walker_end_rows(WS, r):
+    """_walker_rk4's results r into the rows the stage loop leaves them in (the end state also
+    in the stage rows, where the end evaluation was made)."""
+    u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv = r
+    WS[WS_SU, 0] = u1
+    WS[WS_SZ, 0] = z1
+    WS[WS_SUD, 0] = ud1
+    WS[WS_SZD, 0] = zd1
     WS[WS_U1, 0] = u1
     WS[WS_Z1, 0] = z1
     WS[WS_UD1, 0] = ud1
@@ -2025,7 +2042,7 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
     awc_ = WV[WS_WCTRL]
     awcd_ = WV[WS_WCTRL_DECK]
     rm_ = WV[WS_REMOVE]
-    bnd0 = _deck_bound(Yb, DK[DK_PHIMAX], nm)
+    phimax = DK[DK_PHIMAX]
     # a crowd's first pass (vectorised): the control work, and clearing the walkers that
     # plainly walk on (COM above l0 / 2 and moving forward, the stance (leading) leg
     # compressed, not descending with the swing tip within reach of the deck, not past
@@ -2034,6 +2051,7 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
     flag = WS[WS_FLAG]
     quick = n >= _NVEC and not need_eval and not gait_mode
     if quick:
+        bnd0 = _deck_bound(Yb, phimax, nm)
         ds_ = WV[WS_DS]
         l0_ = WV[WS_L0]
         sn_ = WV[WS_SIN]
@@ -2069,7 +2087,7 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
             below = False
             if single and Ls < l0 and (not gait_mode or PD[A_NTD, j] < 1.0) and szd[a] < 0.0:
                 hz = _tip_height(sz[a], l0, WS[WS_SIN, a])
-                if hz <= bnd0:
+                if hz <= _deck_bound(Yb, phimax, nm):
                     # descending with the swing-leg tip already below the deck: the apex
                     # stayed below the touch-down height
                     below = hz - _w_at(su[a] + l0 * WS[WS_COS, a], Yb, nm, kind, tab, span) <= 0.0
@@ -2101,6 +2119,84 @@ def _rows(A):
             A[25], A[26], A[27], A[28], A[29], A[30], A[31], A[32], A[33], A[34], A[35],
             A[36], A[37], A[38], A[39], A[40], A[41], A[42], A[43], A[44], A[45], A[46],
             A[47], A[48], A[49], A[50], A[51], A[52], A[53])
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
+def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, step, nxt):
+    """The grid steps of one walker (RK4, its first stage known) that have no event, from
+    ``step`` on: each taken as _steps takes it, operation for operation, in a function of
+    its own (in the whole of _steps the same code ran 10-20 % slower, its speed moving with
+    changes elsewhere in _steps). The grid point's control force and first stage are made
+    first in registers, the interval integrated (_walker_rk4) and screened; a step with an
+    event is left untaken (only scratch rows written) to _steps, which takes it again from
+    its start and handles the event; an event-free step is then written: the grid point
+    (_grid_point, before the end of the interval overwrites the rows it reads), the end
+    rows, the end state as the next start, the end-of-step checks. Returns the step
+    reached: before an arrival is due or an event, at n_steps_max, or after a step that
+    marked the walker to leave (their number in IS[IS_N_REMOVE])."""
+    dt, n_steps_max, integ, ctrl, rec_every, rec_ped, gait_mode, n_repair = opts
+    PD, PI = _unowned(walkers[0]), _unowned(walkers[1])
+    phi_st, ST, ring = _unowned(stats[0]), _unowned(stats[1]), _unowned(stats[2])
+    rec = (_unowned(rec[0]), _unowned(rec[1]), _unowned(rec[2]), _unowned(rec[3]), _unowned(rec[4]))
+    deck = (_unowned(deck[0]), _unowned(deck[1]), _unowned(deck[2]), _unowned(deck[3]))
+    WS, DK, PL, PT = _unowned(work[0]), _unowned(work[1]), _unowned(work[2]), _unowned(work[3])
+    act, pos, wk, IS = _unowned(work[4]), _unowned(work[5]), _unowned(work[6]), _unowned(work[9])
+    WV, DV = _rows(WS), _rows(DK)
+    Yb, Vb, EVLOG, C = _unowned(Yb), _unowned(Vb), _unowned(EVLOG), _unowned(C)
+    tab = deck[3]
+    nm = deck[0].shape[0]
+    N = PD.shape[1]
+    cont = ctrl == CTRL_CONTINUOUS
+    paper = ctrl == CTRL_PAPER
+    A0 = DV[DK_A0]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
+    DA = DV[DK_DA]
+    yth = DV[DK_YTH]
+    phimax = DV[DK_PHIMAX]
+    while step < n_steps_max:
+        t = step * dt
+        if nxt < N and PD[P_T_ARRIVE, nxt] <= t + 1e-12 * dt:
+            break
+        # the grid point's control force and corrected first stage, as _grid_point makes them
+        su = WS[WS_U, 0]
+        sz = WS[WS_Z, 0]
+        sud = WS[WS_UD, 0]
+        szd = WS[WS_ZD, 0]
+        k1u = WS[WS_K1U, 0]
+        if paper:
+            E = _walker_energy(WS[WS_M, 0], sud, szd, sz, WS[WS_ESPR, 0])
+            fc = _paper_control(WS[WS_E0, 0], E, sud * dt)
+            k1u += (fc - WS[WS_FC, 0]) * WS[WS_IM, 0]
+        elif cont:
+            fc = WS[WS_FCE, 0]
+        else:
+            fc = 0.0
+        r = _walker_rk4(dt, cont, fc, k1u, WS, DV, deck, Yb, Vb, PL, PT)
+        u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv = r
+        # the event screen of _screen_events (the deck's bounds serve the touch-down tests
+        # only: taken when they can be reached)
+        if WS[WS_DS, 0] == 0.0 and zd1 < 0.0:
+            bnd1 = _deck_bound(Y1, phimax, nm)
+            bnd0 = _deck_bound(Yb, phimax, nm)
+        else:
+            bnd1 = np.inf
+            bnd0 = np.inf
+        ev, th, gp = _screen_walker(0, gait_mode, False, dt, WS, PD, act, (su, sz, sud, szd, k1u, WS[WS_K1Z, 0]),
+                                    (u1, z1, ud1, zd1, dudd, dzdd, Lt), (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, yth,
+                                    wk, nm, kind, tab, span, PT)
+        if ev >= 0:
+            break
+        _grid_point(step, t, dt, 1, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec,
+                    rec_every, rec_ped, PD, PI, pos, C)
+        _walker_end_rows(WS, r)
+        _take_interval(1, WV, DV, Yb, Vb, nm, True)
+        step += 1
+        n_rm = _end_of_step(1, False, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act)
+        if n_rm > 0:
+            IS[IS_N_REMOVE] = n_rm
+            break
+    return step
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
@@ -2154,6 +2250,11 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     nxt = IS[IS_NEXT]
     IS[IS_N_REMOVE] = 0
     while step < n_steps_max:
+        if one_rk4 and not need_eval:
+            # one walker's steps without events (the first with an event is taken below)
+            step = _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, step, nxt)
+            if IS[IS_N_REMOVE] > 0 or step >= n_steps_max:
+                break
         t = step * dt
         if nxt < N and PD[P_T_ARRIVE, nxt] <= t + 1e-12 * dt:
             break
@@ -2187,7 +2288,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
             # (one walker, RK4, first stage known: the whole interval in one block)
             one = one_rk4 and have_k1 and want_end
             if one:
-                _walker_interval(h, cont, WS, DV, deck, Yb, Vb, PL, PT)
+                _walker_end_rows(WS, _walker_rk4(h, cont, WS[WS_FC, 0], WS[WS_K1U, 0], WS, DV, deck, Yb, Vb, PL, PT))
             while not one:
                 if need_init:
                     need_init = False
