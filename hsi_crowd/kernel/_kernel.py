@@ -1249,12 +1249,13 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
 # ---- the blocks of a grid step (_steps), each called from one place ----------------
 
 @njit(cache=True, nogil=True, inline="always")
-def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec, rec_every,
+def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec,
                 rec_ped, PD, PI, pos, C):
     """Bookkeeping at a grid point: every walker's energy and control force (paper eq. 5
     with du = u' dt, held over the step; the first stage corrected for it), its
     statistics on the deck; the station statistics (peaks, sums of squares, the running
-    RMS over ring's window); the records; the step counters."""
+    RMS over ring's window); the records (rec_now: this grid point is recorded); the step
+    counters."""
     nm = deck[0].shape[0]
     nst = phi_st.shape[0]
     nwin = ring.shape[0]
@@ -1306,7 +1307,6 @@ def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV,
                 (u >= 0.0) & (u <= span), fc_[a], plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a], agrf_[a])
     # deck response at stations
     ir = C[C_RING]
-    rec_now = step % rec_every == 0
     for s in range(nst):
         w, acc = _station_sample(ST, ring, ir, s, nwin, phi_st, Yb, A0, nm)
         if rec_now:
@@ -2131,7 +2131,7 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
     event is left untaken (only scratch rows written) to _steps, which takes it again from
     its start and handles the event; an event-free step is then written: the grid point
     (_grid_point, before the end of the interval overwrites the rows it reads), the end
-    rows, the end state as the next start, the end-of-step checks. Returns the step
+    state as the next start, the end-of-step checks. Returns the step
     reached: before an arrival is due or an event, at n_steps_max, or after a step that
     marked the walker to leave (their number in IS[IS_N_REMOVE])."""
     dt, n_steps_max, integ, ctrl, rec_every, rec_ped, gait_mode, n_repair = opts
@@ -2154,9 +2154,11 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
     DA = DV[DK_DA]
     yth = DV[DK_YTH]
     phimax = DV[DK_PHIMAX]
+    t_arrive = PD[P_T_ARRIVE, nxt] if nxt < N else np.inf
+    rec_phase = step % rec_every  # kept by counting: the grid point is recorded at 0
     while step < n_steps_max:
         t = step * dt
-        if nxt < N and PD[P_T_ARRIVE, nxt] <= t + 1e-12 * dt:
+        if t_arrive <= t + 1e-12 * dt:
             break
         # the grid point's control force and corrected first stage, as _grid_point makes them
         su = WS[WS_U, 0]
@@ -2172,8 +2174,8 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
             fc = WS[WS_FCE, 0]
         else:
             fc = 0.0
-        r = _walker_rk4(dt, cont, fc, k1u, WS, DV, deck, Yb, Vb, PL, PT)
-        u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv = r
+        u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv = _walker_rk4(dt, cont, fc, k1u, WS, DV, deck, Yb,
+                                                                                Vb, PL, PT)
         # the event screen of _screen_events (the deck's bounds serve the touch-down tests
         # only: taken when they can be reached)
         if WS[WS_DS, 0] == 0.0 and zd1 < 0.0:
@@ -2187,11 +2189,28 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
                                     wk, nm, kind, tab, span, PT)
         if ev >= 0:
             break
-        _grid_point(step, t, dt, 1, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec,
-                    rec_every, rec_ped, PD, PI, pos, C)
-        _walker_end_rows(WS, r)
-        _take_interval(1, WV, DV, Yb, Vb, nm, True)
+        _grid_point(rec_phase == 0, t, dt, 1, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring,
+                    rec, rec_ped, PD, PI, pos, C)
+        # the end of the interval becomes the next start: the rows read at a grid point and by
+        # the checks (the stage and end rows are scratch, written by _steps before it reads them)
+        WS[WS_U, 0] = u1
+        WS[WS_Z, 0] = z1
+        WS[WS_UD, 0] = ud1
+        WS[WS_ZD, 0] = zd1
+        WS[WS_K1U, 0] = dudd
+        WS[WS_K1Z, 0] = dzdd
+        WS[WS_PLZ, 0] = plz
+        WS[WS_PTZ, 0] = ptz
+        WS[WS_LL, 0] = L
+        WS[WS_LT, 0] = Lt
+        WS[WS_ESPR, 0] = espr
+        WS[WS_FCE, 0] = fcv
+        for i in range(nm):
+            Yb[i] = Y1[i]
+            Vb[i] = V1[i]
+            A0[i] = DA[i]
         step += 1
+        rec_phase = rec_phase + 1 if rec_phase + 1 < rec_every else 0
         n_rm = _end_of_step(1, False, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act)
         if n_rm > 0:
             IS[IS_N_REMOVE] = n_rm
@@ -2273,8 +2292,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         npol = 0
         while True:
             if stats_pending and have_k1:
-                _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec,
-                            rec_every, rec_ped, PD, PI, pos, C)
+                _grid_point(step % rec_every == 0, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st,
+                            ST, ring, rec, rec_ped, PD, PI, pos, C)
                 stats_pending = False
             # ---- integrate [tt, tt + h] from its start: RK4 stages or Newmark
             # iterations, then (for a whole interval) the derivatives at its end, which
