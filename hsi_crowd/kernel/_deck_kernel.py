@@ -222,6 +222,7 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
         c0[i] = c * i0
         c1[i] = c * i1
     ring = np.zeros((max(nwin, 1), nst))
+    top = np.zeros(nst)  # the ring sums whose running RMS was taken (see _station_window)
     ir = 0
     nring = 0
     record = rec.shape[0] > 0
@@ -246,5 +247,5 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
         if nwin > 0:
             ir = ir + 1 if ir + 1 < nwin else 0
             nring += 1
-            _station_window(ST, ring, ir, nring, nwin, nst)
+            _station_window(ST, ring, ir, nring, nwin, nst, top)
     return nring

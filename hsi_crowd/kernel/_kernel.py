@@ -66,8 +66,11 @@ simple loops over the walkers that LLVM vectorises (both legs branch-free throug
 a double-support weight, the feet's mode shapes cached at touch-down, at most four
 arrays written per loop so that the runtime alias checks stay few, and those
 checks are hoisted to the entry of :func:`_steps`); below ``_NVEC`` walkers a
-fused scalar loop is used instead. No array is passed to a non-inlined function in
-the time loop except at events. Every jitted function that passes arrays on to another
+fused scalar loop is used instead. One walker (RK4) takes its event-free steps in
+:func:`_walker_steps`, a function of its own with the walker's state in registers
+(the same operations in the same order; a step with an event is handed back to
+:func:`_steps`, which takes it again from its start). No array is passed to a
+non-inlined function in the time loop except at events. Every jitted function that passes arrays on to another
 one (or uses one last inside a branch) pays an atomic increment and decrement of each
 array's reference count per call; the helpers called in loops (the event function
 on the interpolant, the deck at a point) are therefore leaves: loops over the modes
@@ -139,8 +142,7 @@ NC = 11
 
 # station statistics rows
 ST_MAXW, ST_MAXA, ST_SUMW2, ST_SUMA2, ST_MAXRMS, ST_RINGSUM, ST_N = range(7)
-ST_RINGTOP = 7  # the largest ring sum whose running RMS was taken (below it the RMS cannot be a new maximum)
-NST = 8
+NST = 7
 
 # per-pedestrian record columns (time series of one chosen walker)
 RP_U, RP_Z, RP_UD, RP_ZD, RP_UDD, RP_ZDD, RP_GRF0, RP_GRF1, RP_FC, RP_E, RP_PHASE, RP_LEAD = range(12)
@@ -601,11 +603,12 @@ def _station_sample(ST, ring, ir, s, nwin, phi_st, Y, A, nm):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _station_window(ST, ring, ir, nring, nwin, nst):
+def _station_window(ST, ring, ir, nring, nwin, nst, top):
     """After a sample of every station, with the ring advanced to slot ir and nring
     samples taken: the exact re-summation once per window (ir back at 0: keeps the
     running sum free of drift) and, from the first full window on, the largest running
-    RMS."""
+    RMS. top[s]: the largest ring sum of station s whose RMS was taken (zeros at the
+    start)."""
     if ir == 0:
         for s in range(nst):
             tot = 0.0
@@ -618,8 +621,8 @@ def _station_window(ST, ring, ir, nring, nwin, nst):
             # ring sum not above one already taken cannot give a new maximum, so the division
             # and the square root are skipped for it; the same maxima as taking every one)
             x = ST[ST_RINGSUM, s]
-            if x > ST[ST_RINGTOP, s]:
-                ST[ST_RINGTOP, s] = x
+            if x > top[s]:
+                top[s] = x
                 r = math.sqrt(max(x, 0.0) / nwin)
                 if r > ST[ST_MAXRMS, s]:
                     ST[ST_MAXRMS, s] = r
@@ -1249,7 +1252,7 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
 # ---- the blocks of a grid step (_steps), each called from one place ----------------
 
 @njit(cache=True, nogil=True, inline="always")
-def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec,
+def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, top, rec,
                 rec_ped, PD, PI, pos, C):
     """Bookkeeping at a grid point: every walker's energy and control force (paper eq. 5
     with du = u' dt, held over the step; the first stage corrected for it), its
@@ -1317,7 +1320,7 @@ def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, 
     if nwin > 0:
         C[C_RING] = ir + 1 if ir + 1 < nwin else 0
         C[C_NRING] += 1
-        _station_window(ST, ring, C[C_RING], C[C_NRING], nwin, nst)
+        _station_window(ST, ring, C[C_RING], C[C_NRING], nwin, nst, top)
     if rec_now:
         nr = C[C_NREC]
         if nr < n_rec_max:
@@ -2141,6 +2144,7 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
     deck = (_unowned(deck[0]), _unowned(deck[1]), _unowned(deck[2]), _unowned(deck[3]))
     WS, DK, PL, PT = _unowned(work[0]), _unowned(work[1]), _unowned(work[2]), _unowned(work[3])
     act, pos, wk, IS = _unowned(work[4]), _unowned(work[5]), _unowned(work[6]), _unowned(work[9])
+    top = _unowned(work[10])
     WV, DV = _rows(WS), _rows(DK)
     Yb, Vb, EVLOG, C = _unowned(Yb), _unowned(Vb), _unowned(EVLOG), _unowned(C)
     tab = deck[3]
@@ -2190,7 +2194,7 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
         if ev >= 0:
             break
         _grid_point(rec_phase == 0, t, dt, 1, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring,
-                    rec, rec_ped, PD, PI, pos, C)
+                    top, rec, rec_ped, PD, PI, pos, C)
         # the end of the interval becomes the next start: the rows read at a grid point and by
         # the checks (the stage and end rows are scratch, written by _steps before it reads them)
         WS[WS_U, 0] = u1
@@ -2225,7 +2229,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     opts: (dt, n_steps_max, integrator, control law, record every, recorded walker,
     gait mode, repair from); deck: (omega, xi, modal masses, shape table); walkers: (PD,
     PI); stats: (shapes at the stations, ST, ring); rec: the records; work: (WS, DK, PL,
-    PT, act, pos, wk, wkb, PF, IS). Returns (to run) when an arrival is due, when walkers
+    PT, act, pos, wk, wkb, PF, IS, the stations' ring tops). Returns (to run) when an arrival is due, when walkers
     are to leave (marked in row WS_REMOVE of WS), on a stop request or at the last step.
     The number of walkers is constant here, so the runtime alias checks that guard the
     vectorised loops over the walkers are computed once per call, not in every step.
@@ -2239,6 +2243,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     WS, DK, PL, PT = _unowned(work[0]), _unowned(work[1]), _unowned(work[2]), _unowned(work[3])
     act, pos, wk, wkb, PF, IS = (_unowned(work[4]), _unowned(work[5]), _unowned(work[6]), _unowned(work[7]),
                                  _unowned(work[8]), _unowned(work[9]))
+    top = _unowned(work[10])
     WV, DV = _rows(WS), _rows(DK)
     Yb, Vb, EVLOG, C = _unowned(Yb), _unowned(Vb), _unowned(EVLOG), _unowned(C)
     nm = deck[0].shape[0]
@@ -2293,7 +2298,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         while True:
             if stats_pending and have_k1:
                 _grid_point(step % rec_every == 0, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st,
-                            ST, ring, rec, rec_ped, PD, PI, pos, C)
+                            ST, ring, top, rec, rec_ped, PD, PI, pos, C)
                 stats_pending = False
             # ---- integrate [tt, tt + h] from its start: RK4 stages or Newmark
             # iterations, then (for a whole interval) the derivatives at its end, which
@@ -2485,7 +2490,8 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
     PF = np.zeros((2, 4))
     IS = np.zeros(NIS, np.int64)
     scratch = np.zeros(nmp)
-    work = (WS, DK, PL, PT, act, pos, wk, wkb, PF, IS)
+    top = np.zeros(max(stats[1].shape[1], 1))  # the stations' ring sums whose running RMS was taken
+    work = (WS, DK, PL, PT, act, pos, wk, wkb, PF, IS, top)
     for i in range(nmp):
         DK[DK_PHIMAX, i] = 1.0
     if kind != SHAPE_SINE:
