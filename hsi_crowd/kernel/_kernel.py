@@ -1842,29 +1842,6 @@ def _walker_rk4(h, cont, fch, k1u, WS, DV, deck, Yb, Vb, PL, PT):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _walker_end_rows(WS, r):
-    """_walker_rk4's results r into the rows the stage loop leaves them in (the end state also
-    in the stage rows, where the end evaluation was made)."""
-    u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv = r
-    WS[WS_SU, 0] = u1
-    WS[WS_SZ, 0] = z1
-    WS[WS_SUD, 0] = ud1
-    WS[WS_SZD, 0] = zd1
-    WS[WS_U1, 0] = u1
-    WS[WS_Z1, 0] = z1
-    WS[WS_UD1, 0] = ud1
-    WS[WS_ZD1, 0] = zd1
-    WS[WS_DUDD, 0] = dudd
-    WS[WS_DZDD, 0] = dzdd
-    WS[WS_PLZ, 0] = plz
-    WS[WS_PTZ, 0] = ptz
-    WS[WS_LL, 0] = L
-    WS[WS_LT, 0] = Lt
-    WS[WS_ESPR, 0] = espr
-    WS[WS_FCE, 0] = fcv
-
-
-@njit(cache=True, nogil=True, inline="always")
 def _newmark_iterate(n, WS, WV, DK, DV, nm):
     """One modified Newton-Raphson update of the Newmark end accelerations (the walkers'
     2x2 blocks and the modes' diagonal frozen at the step's start); returns the largest
@@ -2309,11 +2286,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
             need_init = have_k1
             need_trial = False
             it_nm = 0
-            # (one walker, RK4, first stage known: the whole interval in one block)
-            one = one_rk4 and have_k1 and want_end
-            if one:
-                _walker_end_rows(WS, _walker_rk4(h, cont, WS[WS_FC, 0], WS[WS_K1U, 0], WS, DV, deck, Yb, Vb, PL, PT))
-            while not one:
+            while True:
                 if need_init:
                     need_init = False
                     _interval_start(rk4, h, n, nv, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
