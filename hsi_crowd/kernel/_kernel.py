@@ -70,11 +70,12 @@ fused scalar loop is used instead. One walker (RK4) takes its event-free steps i
 :func:`_walker_steps`, a function of its own with the walker's state in registers
 (the same operations in the same order; a step with an event is handed back to
 :func:`_steps`, which takes it again from its start). No array is passed to a
-non-inlined function in the time loop except at events. Every jitted function that passes arrays on to another
-one (or uses one last inside a branch) pays an atomic increment and decrement of each
-array's reference count per call; the helpers called in loops (the event function
-on the interpolant, the deck at a point) are therefore leaves: loops over the modes
-with the branches inside, calling nothing that takes arrays.
+non-inlined function in the time loop except at events. Every jitted function that
+passes arrays on to another one (or uses one last inside a branch) pays an atomic
+increment and decrement of each array's reference count per call; the helpers
+called in loops (the event function on the interpolant, the deck at a point) are
+therefore leaves: loops over the modes with the branches inside, calling nothing
+that takes arrays.
 
 Control force (paper eq. 5): ``CTRL_PAPER`` evaluates ``F = (E0 - E) / du`` at
 each grid point with ``du = u' dt`` the horizontal travel over the coming step
@@ -1259,12 +1260,6 @@ def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, 
     statistics on the deck; the station statistics (peaks, sums of squares, the running
     RMS over ring's window); the records (rec_now: this grid point is recorded); the step
     counters."""
-    nm = deck[0].shape[0]
-    nst = phi_st.shape[0]
-    nwin = ring.shape[0]
-    REC_T, REC_ST, REC_YV, REC_N, REC_P = rec
-    n_rec_max = REC_T.shape[0]
-    n_rec_p = REC_P.shape[0]
     su = WV[WS_U]
     sz = WV[WS_Z]
     sud = WV[WS_UD]
@@ -1283,7 +1278,6 @@ def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, 
     afmax_ = WV[WS_FMAX]
     agrf_ = WV[WS_GRFMAX]
     ugrid_ = WV[WS_UGRID]
-    A0 = DV[DK_A0]
     for a in range(n):
         u = su[a]
         if paper:
@@ -1308,6 +1302,22 @@ def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, 
             u = ugrid_[a]
             atdeck_[a], afsum_[a], afmax_[a], agrf_[a] = _deck_statistics(
                 (u >= 0.0) & (u <= span), fc_[a], plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a], agrf_[a])
+    _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI, pos, C)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI, pos,
+                   C):
+    """The second half of _grid_point, after the walkers': the station statistics, the
+    records and the step counters."""
+    nm = deck[0].shape[0]
+    nst = phi_st.shape[0]
+    nwin = ring.shape[0]
+    REC_T, REC_ST, REC_YV, REC_N, REC_P = rec
+    n_rec_max = REC_T.shape[0]
+    n_rec_p = REC_P.shape[0]
+    su = WV[WS_U]
+    A0 = DV[DK_A0]
     # deck response at stations
     ir = C[C_RING]
     for s in range(nst):
@@ -2105,13 +2115,14 @@ def _rows(A):
 def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, step, nxt):
     """The grid steps of one walker (RK4, its first stage known) that have no event, from
     ``step`` on: each taken as _steps takes it, operation for operation, in a function of
-    its own (in the whole of _steps the same code ran 10-20 % slower, its speed moving with
-    changes elsewhere in _steps). The grid point's control force and first stage are made
-    first in registers, the interval integrated (_walker_rk4) and screened; a step with an
-    event is left untaken (only scratch rows written) to _steps, which takes it again from
-    its start and handles the event; an event-free step is then written: the grid point
-    (_grid_point, before the end of the interval overwrites the rows it reads), the end
-    state as the next start, the end-of-step checks. Returns the step
+    its own (in the whole of _steps the same code ran about 11 % slower, its speed moving
+    with changes elsewhere in _steps). The grid point's control force and first stage are
+    made first in registers, the interval integrated (_walker_rk4) and screened; a step with
+    an event is left untaken (only scratch rows written) to _steps, which takes it again
+    from its start and handles the event; an event-free step is then written: the grid
+    point (the walker's part of _grid_point, then _grid_stations, before the end of the
+    interval overwrites the rows they read), the end state as the next start, the
+    end-of-step checks. Returns the step
     reached: before an arrival is due or an event, at n_steps_max, or after a step that
     marked the walker to leave (their number in IS[IS_N_REMOVE])."""
     dt, n_steps_max, integ, ctrl, rec_every, rec_ped, gait_mode, n_repair = opts
@@ -2170,8 +2181,16 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
                                     wk, nm, kind, tab, span, PT)
         if ev >= 0:
             break
-        _grid_point(rec_phase == 0, t, dt, 1, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring,
-                    top, rec, rec_ped, PD, PI, pos, C)
+        # the grid point: the walker's part of _grid_point with the force and first stage made
+        # above (the same values), then its stations, records and counters
+        WS[WS_K1U, 0] = k1u
+        WS[WS_FC, 0] = fc
+        WS[WS_UGRID, 0] = su
+        WS[WS_TDECK, 0], WS[WS_FSUM, 0], WS[WS_FMAX, 0], WS[WS_GRFMAX, 0] = _deck_statistics(
+            (su >= 0.0) & (su <= span), fc, WS[WS_PLZ, 0] + WS[WS_PTZ, 0], dt, WS[WS_TDECK, 0], WS[WS_FSUM, 0],
+            WS[WS_FMAX, 0], WS[WS_GRFMAX, 0])
+        _grid_stations(rec_phase == 0, t, 1, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD,
+                       PI, pos, C)
         # the end of the interval becomes the next start: the rows read at a grid point and by
         # the checks (the stage and end rows are scratch, written by _steps before it reads them)
         WS[WS_U, 0] = u1
@@ -2206,8 +2225,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     opts: (dt, n_steps_max, integrator, control law, record every, recorded walker,
     gait mode, repair from); deck: (omega, xi, modal masses, shape table); walkers: (PD,
     PI); stats: (shapes at the stations, ST, ring); rec: the records; work: (WS, DK, PL,
-    PT, act, pos, wk, wkb, PF, IS, the stations' ring tops). Returns (to run) when an arrival is due, when walkers
-    are to leave (marked in row WS_REMOVE of WS), on a stop request or at the last step.
+    PT, act, pos, wk, wkb, PF, IS, the stations' ring tops). Returns (to run) when an
+    arrival is due, when walkers are to leave (marked in row WS_REMOVE of WS), on a stop request or at the last step.
     The number of walkers is constant here, so the runtime alias checks that guard the
     vectorised loops over the walkers are computed once per call, not in every step.
     """
