@@ -73,12 +73,16 @@ whole call (so that those alias checks stay hoisted) hold walkers in single supp
 which take the stance leg alone. The order of the slots enters only the sums over them
 (the modal loads, the repairs' deck corrections): a crowd's results then differ from
 those of another slot order at the rounding level (1.8e-13 relative at most over 10
-Setra class III realizations). No array is passed to a non-inlined function in
-the time loop except at events. Every jitted function that passes arrays on to another
-one (or uses one last inside a branch) pays an atomic increment and decrement of each
-array's reference count per call; the helpers called in loops (the event function
-on the interpolant, the deck at a point) are therefore leaves: loops over the modes
-with the branches inside, calling nothing that takes arrays.
+Setra class III realizations). One walker (RK4) takes its event-free steps in
+:func:`_walker_steps`, a function of its own with the walker's state in registers
+(the same operations in the same order; a step with an event is handed back to
+:func:`_steps`, which takes it again from its start). No array is passed to a
+non-inlined function in the time loop except at events. Every jitted function that
+passes arrays on to another one (or uses one last inside a branch) pays an atomic
+increment and decrement of each array's reference count per call; the helpers
+called in loops (the event function on the interpolant, the deck at a point) are
+therefore leaves: loops over the modes with the branches inside, calling nothing
+that takes arrays.
 
 Control force (paper eq. 5): ``CTRL_PAPER`` evaluates ``F = (E0 - E) / du`` at
 each grid point with ``du = u' dt`` the horizontal travel over the coming step
@@ -634,11 +638,12 @@ def _station_sample(ST, ring, ir, s, nwin, phi_st, Y, A, nm):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _station_window(ST, ring, ir, nring, nwin, nst):
+def _station_window(ST, ring, ir, nring, nwin, nst, top):
     """After a sample of every station, with the ring advanced to slot ir and nring
     samples taken: the exact re-summation once per window (ir back at 0: keeps the
     running sum free of drift) and, from the first full window on, the largest running
-    RMS."""
+    RMS. top[s]: the largest ring sum of station s whose RMS was taken (zeros at the
+    start)."""
     if ir == 0:
         for s in range(nst):
             tot = 0.0
@@ -647,9 +652,15 @@ def _station_window(ST, ring, ir, nring, nwin, nst):
             ST[ST_RINGSUM, s] = tot
     if nring >= nwin:
         for s in range(nst):
-            r = math.sqrt(max(ST[ST_RINGSUM, s], 0.0) / nwin)
-            if r > ST[ST_MAXRMS, s]:
-                ST[ST_MAXRMS, s] = r
+            # (sqrt(max(x, 0) / nwin) is non-decreasing in x and the maximum never decreases: a
+            # ring sum not above one already taken cannot give a new maximum, so the division
+            # and the square root are skipped for it; the same maxima as taking every one)
+            x = ST[ST_RINGSUM, s]
+            if x > top[s]:
+                top[s] = x
+                r = math.sqrt(max(x, 0.0) / nwin)
+                if r > ST[ST_MAXRMS, s]:
+                    ST[ST_MAXRMS, s] = r
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1281,18 +1292,13 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
 # ---- the blocks of a grid step (_steps), each called from one place ----------------
 
 @njit(cache=True, nogil=True, inline="always")
-def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec, rec_every,
+def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, top, rec,
                 rec_ped, PD, PI, pos, C):
     """Bookkeeping at a grid point: every walker's energy and control force (paper eq. 5
     with du = u' dt, held over the step; the first stage corrected for it), its
     statistics on the deck; the station statistics (peaks, sums of squares, the running
-    RMS over ring's window); the records; the step counters."""
-    nm = deck[0].shape[0]
-    nst = phi_st.shape[0]
-    nwin = ring.shape[0]
-    REC_T, REC_ST, REC_YV, REC_N, REC_P = rec
-    n_rec_max = REC_T.shape[0]
-    n_rec_p = REC_P.shape[0]
+    RMS over ring's window); the records (rec_now: this grid point is recorded); the step
+    counters."""
     su = WV[WS_U]
     sz = WV[WS_Z]
     sud = WV[WS_UD]
@@ -1311,7 +1317,6 @@ def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV,
     afmax_ = WV[WS_FMAX]
     agrf_ = WV[WS_GRFMAX]
     ugrid_ = WV[WS_UGRID]
-    A0 = DV[DK_A0]
     for a in range(n):
         u = su[a]
         if paper:
@@ -1336,9 +1341,24 @@ def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV,
             u = ugrid_[a]
             atdeck_[a], afsum_[a], afmax_[a], agrf_[a] = _deck_statistics(
                 (u >= 0.0) & (u <= span), fc_[a], plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a], agrf_[a])
+    _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI, pos, C)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI, pos,
+                   C):
+    """The second half of _grid_point, after the walkers': the station statistics, the
+    records and the step counters."""
+    nm = deck[0].shape[0]
+    nst = phi_st.shape[0]
+    nwin = ring.shape[0]
+    REC_T, REC_ST, REC_YV, REC_N, REC_P = rec
+    n_rec_max = REC_T.shape[0]
+    n_rec_p = REC_P.shape[0]
+    su = WV[WS_U]
+    A0 = DV[DK_A0]
     # deck response at stations
     ir = C[C_RING]
-    rec_now = step % rec_every == 0
     for s in range(nst):
         w, acc = _station_sample(ST, ring, ir, s, nwin, phi_st, Yb, A0, nm)
         if rec_now:
@@ -1349,7 +1369,7 @@ def _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV,
     if nwin > 0:
         C[C_RING] = ir + 1 if ir + 1 < nwin else 0
         C[C_NRING] += 1
-        _station_window(ST, ring, C[C_RING], C[C_NRING], nwin, nst)
+        _station_window(ST, ring, C[C_RING], C[C_NRING], nwin, nst, top)
     if rec_now:
         nr = C[C_NREC]
         if nr < n_rec_max:
@@ -1912,6 +1932,137 @@ def _rk4_walkers(stage, h, nv, WS, WV):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _walker_rk4(h, cont, fch, k1u, WS, DV, deck, Yb, Vb, PL, PT):
+    """One walker (slot 0), RK4, a whole interval whose first stage is known: the stages
+    2-4 and the evaluation at the end in one block, the walker's state kept in registers
+    (the stage loop of _steps passes it through the rows of WS at every stage). The
+    arithmetic is that of _interval_start, the scalar branch of _evaluate and
+    _rk4_walkers, operation for operation (bitwise the same results: the walker path is
+    compiled strictly). The start state is in the rows of WS but for the held control
+    force fch and the first stage's u'' k1u (given: _walker_steps takes them before the
+    grid point writes them); the modes' rows are left as the stage loop leaves them.
+    Returns the end state (u, z, u', z'), its accelerations, the legs' vertical forces and
+    lengths, the spring energy and the control force of the end evaluation."""
+    om, xi, Mm, tab = deck
+    nm = om.shape[0]
+    A0 = DV[DK_A0]
+    SY = DV[DK_SY]
+    SV = DV[DK_SV]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
+    DA = DV[DK_DA]
+    su = WS[WS_U, 0]
+    sz = WS[WS_Z, 0]
+    sud = WS[WS_UD, 0]
+    szd = WS[WS_ZD, 0]
+    k1z = WS[WS_K1Z, 0]
+    xl = WS[WS_XL, 0]
+    xt = WS[WS_XT, 0]
+    k = WS[WS_K, 0]
+    l0 = WS[WS_L0, 0]
+    c = WS[WS_C, 0]
+    ds = WS[WS_DS, 0]
+    ltd = WS[WS_LTD, 0]
+    iden = WS[WS_IDEN, 0]
+    im = WS[WS_IM, 0]
+    wgt = h / 6.0
+    cn = 0.5 * h
+    u1 = su + wgt * sud
+    z1 = sz + wgt * szd
+    ud1 = sud + wgt * k1u
+    zd1 = szd + wgt * k1z
+    eu = su + cn * sud
+    ez = sz + cn * szd
+    eud = sud + cn * k1u
+    ezd = szd + cn * k1z
+    # the deck under the feet is summed where the stage's deck state is made (in registers,
+    # in the same order as the stage loop sums it from the rows)
+    wl = 0.0
+    wdl = 0.0
+    wt = 0.0
+    wdt = 0.0
+    for i in range(nm):
+        Y1[i] = Yb[i] + wgt * Vb[i]
+        V1[i] = Vb[i] + wgt * A0[i]
+        sy = Yb[i] + cn * Vb[i]
+        sv = Vb[i] + cn * A0[i]
+        SY[i] = sy
+        SV[i] = sv
+        p = PL[i, 0]
+        q = PT[i, 0]
+        wl += p * sy
+        wdl += p * sv
+        wt += q * sy
+        wdt += q * sv
+    dudd = 0.0
+    dzdd = 0.0
+    plz = 0.0
+    ptz = 0.0
+    L = 0.0
+    Lt = 0.0
+    espr = 0.0
+    fcv = 0.0
+    for stage in range(STAGE_2, STAGE_END + 1):
+        fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(eu, ez, eud, ezd, xl, wl, wdl, xt, wt, wdt, k, l0, c,
+                                                            ds, ltd, iden)
+        if cont:
+            fcv = _f_continuous(pdiss, pdeck, eud)
+        else:
+            fcv = fch
+        dudd = (fx + fcv) * im
+        dzdd = fz * im - G
+        if stage == STAGE_END:
+            for i in range(nm):
+                qi = 0.0 - (plz * PL[i, 0] + ptz * PT[i, 0])
+                DA[i] = qi / Mm[i] - 2.0 * xi[i] * om[i] * SV[i] - om[i] * om[i] * SY[i]
+            break
+        wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
+        cn = 0.5 * h if stage == STAGE_2 else h
+        wl = 0.0
+        wdl = 0.0
+        wt = 0.0
+        wdt = 0.0
+        for i in range(nm):
+            qi = 0.0 - (plz * PL[i, 0] + ptz * PT[i, 0])
+            vs = SV[i]
+            da = qi / Mm[i] - 2.0 * xi[i] * om[i] * vs - om[i] * om[i] * SY[i]
+            y1 = Y1[i] + wgt * vs
+            v1 = V1[i] + wgt * da
+            Y1[i] = y1
+            V1[i] = v1
+            if stage == STAGE_4:
+                # the end evaluation's state
+                sy = y1
+                sv = v1
+            else:
+                sy = Yb[i] + cn * vs
+                sv = Vb[i] + cn * da
+            SY[i] = sy
+            SV[i] = sv
+            p = PL[i, 0]
+            q = PT[i, 0]
+            wl += p * sy
+            wdl += p * sv
+            wt += q * sy
+            wdt += q * sv
+        u1 += wgt * eud
+        z1 += wgt * ezd
+        ud1 += wgt * dudd
+        zd1 += wgt * dzdd
+        if stage == STAGE_4:
+            eu = u1
+            ez = z1
+            eud = ud1
+            ezd = zd1
+        else:
+            eu = su + cn * eud
+            ez = sz + cn * ezd
+            eud = sud + cn * dudd
+            ezd = szd + cn * dzdd
+    return u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _newmark_iterate(n, WS, WV, DK, DV, nm):
     """One modified Newton-Raphson update of the Newmark end accelerations (the walkers'
     2x2 blocks and the modes' diagonal frozen at the step's start); returns the largest
@@ -2092,7 +2243,7 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
     awc_ = WV[WS_WCTRL]
     awcd_ = WV[WS_WCTRL_DECK]
     rm_ = WV[WS_REMOVE]
-    bnd0 = _deck_bound(Yb, DK[DK_PHIMAX], nm)
+    phimax = DK[DK_PHIMAX]
     # a crowd's first pass (vectorised): the control work, and clearing the walkers that
     # plainly walk on (COM above l0 / 2 and moving forward, the stance (leading) leg
     # compressed, not descending with the swing tip within reach of the deck, not past
@@ -2101,6 +2252,7 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
     flag = WS[WS_FLAG]
     quick = n >= _NVEC and not need_eval and not gait_mode
     if quick:
+        bnd0 = _deck_bound(Yb, phimax, nm)
         ds_ = WV[WS_DS]
         l0_ = WV[WS_L0]
         sn_ = WV[WS_SIN]
@@ -2136,7 +2288,7 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
             below = False
             if single and Ls < l0 and (not gait_mode or PD[A_NTD, j] < 1.0) and szd[a] < 0.0:
                 hz = _tip_height(sz[a], l0, WS[WS_SIN, a])
-                if hz <= bnd0:
+                if hz <= _deck_bound(Yb, phimax, nm):
                     # descending with the swing-leg tip already below the deck: the apex
                     # stayed below the touch-down height
                     below = hz - _w_at(su[a] + l0 * WS[WS_COS, a], Yb, nm, kind, tab, span) <= 0.0
@@ -2171,14 +2323,121 @@ def _rows(A):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
+def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, step, nxt):
+    """The grid steps of one walker (RK4, its first stage known) that have no event, from
+    ``step`` on: each taken as _steps takes it, operation for operation, in a function of
+    its own (in the whole of _steps the same code ran about 11 % slower, its speed moving
+    with changes elsewhere in _steps). The grid point's control force and first stage are
+    made first in registers, the interval integrated (_walker_rk4) and screened; a step with
+    an event is left untaken (only scratch rows written) to _steps, which takes it again
+    from its start and handles the event; an event-free step is then written: the grid
+    point (the walker's part of _grid_point, then _grid_stations, before the end of the
+    interval overwrites the rows they read), the end state as the next start, the
+    end-of-step checks. Returns the step
+    reached: before an arrival is due or an event, at n_steps_max, or after a step that
+    marked the walker to leave (their number in IS[IS_N_REMOVE])."""
+    dt, n_steps_max, integ, ctrl, rec_every, rec_ped, gait_mode, n_repair = opts
+    PD, PI = _unowned(walkers[0]), _unowned(walkers[1])
+    phi_st, ST, ring = _unowned(stats[0]), _unowned(stats[1]), _unowned(stats[2])
+    rec = (_unowned(rec[0]), _unowned(rec[1]), _unowned(rec[2]), _unowned(rec[3]), _unowned(rec[4]))
+    deck = (_unowned(deck[0]), _unowned(deck[1]), _unowned(deck[2]), _unowned(deck[3]))
+    WS, DK, PL, PT = _unowned(work[0]), _unowned(work[1]), _unowned(work[2]), _unowned(work[3])
+    act, pos, wk, IS = _unowned(work[4]), _unowned(work[5]), _unowned(work[6]), _unowned(work[9])
+    top = _unowned(work[10])
+    WV, DV = _rows(WS), _rows(DK)
+    Yb, Vb, EVLOG, C = _unowned(Yb), _unowned(Vb), _unowned(EVLOG), _unowned(C)
+    tab = deck[3]
+    nm = deck[0].shape[0]
+    N = PD.shape[1]
+    cont = ctrl == CTRL_CONTINUOUS
+    paper = ctrl == CTRL_PAPER
+    A0 = DV[DK_A0]
+    Y1 = DV[DK_Y1]
+    V1 = DV[DK_V1]
+    DA = DV[DK_DA]
+    yth = DV[DK_YTH]
+    phimax = DV[DK_PHIMAX]
+    t_arrive = PD[P_T_ARRIVE, nxt] if nxt < N else np.inf
+    rec_phase = step % rec_every  # kept by counting: the grid point is recorded at 0
+    while step < n_steps_max:
+        t = step * dt
+        if t_arrive <= t + 1e-12 * dt:
+            break
+        # the grid point's control force and corrected first stage, as _grid_point makes them
+        su = WS[WS_U, 0]
+        sz = WS[WS_Z, 0]
+        sud = WS[WS_UD, 0]
+        szd = WS[WS_ZD, 0]
+        k1u = WS[WS_K1U, 0]
+        if paper:
+            E = _walker_energy(WS[WS_M, 0], sud, szd, sz, WS[WS_ESPR, 0])
+            fc = _paper_control(WS[WS_E0, 0], E, sud * dt)
+            k1u += (fc - WS[WS_FC, 0]) * WS[WS_IM, 0]
+        elif cont:
+            fc = WS[WS_FCE, 0]
+        else:
+            fc = 0.0
+        u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv = _walker_rk4(dt, cont, fc, k1u, WS, DV, deck, Yb,
+                                                                                Vb, PL, PT)
+        # the event screen of _screen_events (the deck's bounds serve the touch-down tests
+        # only: taken when they can be reached)
+        if WS[WS_DS, 0] == 0.0 and zd1 < 0.0:
+            bnd1 = _deck_bound(Y1, phimax, nm)
+            bnd0 = _deck_bound(Yb, phimax, nm)
+        else:
+            bnd1 = np.inf
+            bnd0 = np.inf
+        ev, th, gp = _screen_walker(0, gait_mode, False, dt, WS, PD, act, (su, sz, sud, szd, k1u, WS[WS_K1Z, 0]),
+                                    (u1, z1, ud1, zd1, dudd, dzdd, Lt), (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, yth,
+                                    wk, nm, kind, tab, span, PT)
+        if ev >= 0:
+            break
+        # the grid point: the walker's part of _grid_point with the force and first stage made
+        # above (the same values), then its stations, records and counters
+        WS[WS_K1U, 0] = k1u
+        WS[WS_FC, 0] = fc
+        WS[WS_UGRID, 0] = su
+        WS[WS_TDECK, 0], WS[WS_FSUM, 0], WS[WS_FMAX, 0], WS[WS_GRFMAX, 0] = _deck_statistics(
+            (su >= 0.0) & (su <= span), fc, WS[WS_PLZ, 0] + WS[WS_PTZ, 0], dt, WS[WS_TDECK, 0], WS[WS_FSUM, 0],
+            WS[WS_FMAX, 0], WS[WS_GRFMAX, 0])
+        _grid_stations(rec_phase == 0, t, 1, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD,
+                       PI, pos, C)
+        # the end of the interval becomes the next start: the rows read at a grid point and by
+        # the checks (the stage and end rows are scratch, written by _steps before it reads them)
+        WS[WS_U, 0] = u1
+        WS[WS_Z, 0] = z1
+        WS[WS_UD, 0] = ud1
+        WS[WS_ZD, 0] = zd1
+        WS[WS_K1U, 0] = dudd
+        WS[WS_K1Z, 0] = dzdd
+        WS[WS_PLZ, 0] = plz
+        WS[WS_PTZ, 0] = ptz
+        WS[WS_LL, 0] = L
+        WS[WS_LT, 0] = Lt
+        WS[WS_ESPR, 0] = espr
+        WS[WS_FCE, 0] = fcv
+        for i in range(nm):
+            Yb[i] = Y1[i]
+            Vb[i] = V1[i]
+            A0[i] = DA[i]
+        step += 1
+        rec_phase = rec_phase + 1 if rec_phase + 1 < rec_every else 0
+        n_rm = _end_of_step(1, False, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act)
+        if n_rm > 0:
+            IS[IS_N_REMOVE] = n_rm
+            break
+    return step
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
 def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, n):
     """Grid steps of run() with a fixed set of n walkers on the deck.
 
     opts: (dt, n_steps_max, integrator, control law, record every, recorded walker,
     gait mode, repair from); deck: (omega, xi, modal masses, shape table); walkers: (PD,
     PI); stats: (shapes at the stations, ST, ring); rec: the records; work: (WS, DK, PL,
-    PT, act, pos, wk, wkb, PF, IS). Returns (to run) when an arrival is due, when walkers
-    are to leave (marked in row WS_REMOVE of WS), on a stop request or at the last step.
+    PT, act, pos, wk, wkb, PF, IS, the stations' ring tops). Returns (to run) when an
+    arrival is due, when walkers are to leave (marked in row WS_REMOVE of WS), on a stop request or at the last step.
     The number of walkers is constant here, so the runtime alias checks that guard the
     vectorised loops over the walkers are computed once per call, not in every step.
     """
@@ -2191,6 +2450,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     WS, DK, PL, PT = _unowned(work[0]), _unowned(work[1]), _unowned(work[2]), _unowned(work[3])
     act, pos, wk, wkb, PF, IS = (_unowned(work[4]), _unowned(work[5]), _unowned(work[6]), _unowned(work[7]),
                                  _unowned(work[8]), _unowned(work[9]))
+    top = _unowned(work[10])
     WV, DV = _rows(WS), _rows(DK)
     Yb, Vb, EVLOG, C = _unowned(Yb), _unowned(Vb), _unowned(EVLOG), _unowned(C)
     nm = deck[0].shape[0]
@@ -2200,6 +2460,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     rk4 = integ == INT_RK4
     # events repaired walker by walker (RK4, crowds of n_repair walkers or more on the deck)
     rep = rk4 and n >= n_repair
+    one_rk4 = rk4 and n == 1 and not rep
     diag = C.shape[0] > NC
     nv, nd = _slot_ranges(n, rep, WS, PL, PT, act, pos)
     step = IS[IS_STEP]
@@ -2208,6 +2469,11 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     IS[IS_N_REMOVE] = 0
     resplit = False
     while step < n_steps_max:
+        if one_rk4 and not need_eval:
+            # one walker's steps without events (the first with an event is taken below)
+            step = _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, step, nxt)
+            if IS[IS_N_REMOVE] > 0 or step >= n_steps_max:
+                break
         t = step * dt
         if nxt < N and PD[P_T_ARRIVE, nxt] <= t + 1e-12 * dt:
             break
@@ -2226,8 +2492,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         npol = 0
         while True:
             if stats_pending and have_k1:
-                _grid_point(step, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, rec,
-                            rec_every, rec_ped, PD, PI, pos, C)
+                _grid_point(step % rec_every == 0, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st,
+                            ST, ring, top, rec, rec_ped, PD, PI, pos, C)
                 stats_pending = False
             # ---- integrate [tt, tt + h] from its start: RK4 stages or Newmark
             # iterations, then (for a whole interval) the derivatives at its end, which
@@ -2421,7 +2687,8 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
     PF = np.zeros((2, 4))
     IS = np.zeros(NIS, np.int64)
     scratch = np.zeros(nmp)
-    work = (WS, DK, PL, PT, act, pos, wk, wkb, PF, IS)
+    top = np.zeros(max(stats[1].shape[1], 1))  # the stations' ring sums whose running RMS was taken
+    work = (WS, DK, PL, PT, act, pos, wk, wkb, PF, IS, top)
     for i in range(nmp):
         DK[DK_PHIMAX, i] = 1.0
     if kind != SHAPE_SINE:
