@@ -707,11 +707,7 @@ def _deck_coeffs(DK, Y0, V0, A0, Y1, V1, A1, h, nm):
         DK[DK_HERMITE + 5, i] = 6.0 * p - 3.0 * v + 0.5 * ac
 
 
-# (the repair's small leaves - _deck_at, _eval1, _modal_acc, _copy_rows, _resp_stage - are
-# inlined into their callers, all compiled with _FM_CROWD like the rest of the repair: a
-# call that passes a dozen arrays costs more than these leaves' work; inlined, crowds of 40
-# and 100 walkers ran 1.04x faster. Inlining the larger ones too gained nothing more.)
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _deck_at(DK, th, h, nm, rY, rV, rA):
     """The deck's interpolant at step fraction th: modal displacements, velocities and
     (rA >= 0) accelerations into rows rY, rV, rA of DK."""
@@ -727,7 +723,7 @@ def _deck_at(DK, th, h, nm, rY, rV, rA):
             DK[rA, i] = (2.0 * c2 + th * (6.0 * c3 + th * (12.0 * c4 + th * 20.0 * c5))) / (h * h)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
     """Derivatives and leg outputs of walker (slot) a at a state, the deck's modal
     displacements and velocities in rows rY, rV of DK: (u'', z'', P_lead, P_trail,
@@ -783,7 +779,7 @@ def _rk4_loads(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
     PF[PF_TRAIL, 3] = pt
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _modal_acc(q, m, xi, om, y, v):
     """Acceleration of one mode (modal mass m, damping ratio xi, circular frequency om)
     under the modal load q at displacement y and velocity v."""
@@ -871,14 +867,14 @@ def _switch(a, ev, tt, u, z, WS, PL, PT, PD, PI, act, EVLOG, C, Yd, nm, kind, ta
         C[C_STOP] = 1
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _copy_rows(DK, src_y, src_v, dst_y, dst_v, nm):
     for i in range(nm):
         DK[dst_y, i] = DK[src_y, i]
         DK[dst_v, i] = DK[src_v, i]
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _resp_stage(DK, a, PL, PT, pl, pt, first, cn, ro_y, ro_v, rd_y, rd_v, om, xi, Mm, nm):
     """One of the first three RK4 stages of walker a's deck response: its derivative at
     the stage state (rows DK_ZTY, DK_ZTV at the first stage, DK_ZSY, DK_ZSV after), under a's
@@ -947,7 +943,7 @@ def _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, th0, hs, h, WS, PL, PT, DK, nm, con
             ud + w * (ku + 2.0 * k2u + 2.0 * k3u + k4u), zd + w * (kz + 2.0 * k2z + 2.0 * k3z + k4z))
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _accel_here(DK, th, h, a, PL, PT, pl, pt, rzy, rzv, rA, om, xi, Mm, nm):
     """Modal accelerations of the deck walker a stands on at step fraction th, into row
     rA: the interpolant of the rest of the deck plus a's own response (rows rzy, rzv:
@@ -958,7 +954,7 @@ def _accel_here(DK, th, h, a, PL, PT, pl, pt, rzy, rzv, rA, om, xi, Mm, nm):
                                 DK[rzv, i])
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _repair(a, event, t, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, walkers, EVLOG, C, deck, nm, kind,
             span, ends, yth, scratch):
     """Re-integrate walker (slot) a through its events of the step [t, t + h].
