@@ -47,36 +47,13 @@ def test_stance_leg_is_the_two_leg_evaluation_in_single_support_bitwise():
     rng = np.random.default_rng(11)
     s = _random_states(rng, 500)
     for a in range(500):
+        stance = [s[q][a] for q in ("u", "z", "ud", "zd", "xl", "wl", "wdl")]
+        body = [s[q][a] for q in ("k", "l0", "c")]
+        trailing = [s[q][a] for q in ("xt", "wt", "wdt")]
         fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = K._legs_crowd(
-            s["u"][a],
-            s["z"][a],
-            s["ud"][a],
-            s["zd"][a],
-            s["xl"][a],
-            s["wl"][a],
-            s["wdl"][a],
-            s["xt"][a],
-            s["wt"][a],
-            s["wdt"][a],
-            s["k"][a],
-            s["l0"][a],
-            s["c"][a],
-            0.0,
-            s["ltd"][a],
-            s["iden"][a],
+            *stance, *trailing, *body, 0.0, s["ltd"][a], s["iden"][a]
         )
-        sfx, splz, sL, spdiss, spdeck, sespr = K._stance_leg_crowd(
-            s["u"][a],
-            s["z"][a],
-            s["ud"][a],
-            s["zd"][a],
-            s["xl"][a],
-            s["wl"][a],
-            s["wdl"][a],
-            s["k"][a],
-            s["l0"][a],
-            s["c"][a],
-        )
+        sfx, splz, sL, spdiss, spdeck, sespr = K._stance_leg_crowd(*stance, *body)
         assert ptz == 0.0
         assert (sfx, splz, splz, sL, spdiss, spdeck, sespr) == (fx, fz, plz, L, pdiss, pdeck, espr)
 
