@@ -1,11 +1,16 @@
-"""The crowd's slots ordered by support (hsi_crowd.kernel._kernel, _partition and _keep_split).
+"""A crowd's slots ordered by support (hsi_crowd.kernel._kernel: _partition, _keep_split).
 
-In repair mode the kernel keeps the walkers in double support in the first slots and
-evaluates the others through the stance leg alone. That is only right if (a) the stance-leg
-leaf is the two-leg leaf with ds = 0, to the bit, and (b) the slot bookkeeping moves whole
-walkers: every row of a slot, its feet's mode shapes and the slot maps together. The physics
-of crowds run this way is checked against the global event scheme and against each walker
-alone in test_event_repair.py (those crowds have 6 and 12 walkers, so they run partitioned).
+In repair mode the kernel keeps the walkers in double support in the first slots and runs
+the others through the stance leg alone; touch-downs above the split are swapped below it
+after the step, or, with no room left there, the step returns to ``run`` to partition again.
+That bookkeeping is right only if it moves whole walkers (every row of a slot, its feet's
+mode shapes and the slot maps together) and if the stance-leg evaluation is the two-leg one
+in single support. Identical walkers in lock-step make any slip visible: they must end
+bitwise alike, whatever slots they went through, and on rigid ground each must walk as the
+same walker alone. Twenty of them touch down in the same step with fewer free slots below
+the split than touch-downs above it, so the no-room path runs too.
+(tests/validation/analytic/test_event_repair.py covers mixed crowds of 6 and 12 walkers,
+which run split as well.)
 """
 
 from __future__ import annotations
@@ -13,114 +18,56 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi_crowd.kernel import _kernel as K
+from hsi_crowd.kernel import engine
+from hsi_crowd.model.solver import SolverSettings
+
+GLOBAL = 1 << 40
+REPAIR = 1
 
 
-def _random_states(rng, n):
-    """Walker states near a walking posture, feet behind and ahead, a moving deck."""
-    u = rng.uniform(0.0, 40.0, n)
-    return dict(
-        u=u,
-        z=rng.uniform(0.85, 1.0, n),
-        ud=rng.uniform(0.8, 1.6, n),
-        zd=rng.uniform(-0.3, 0.3, n),
-        xl=u + rng.uniform(-0.4, 0.4, n),
-        wl=rng.uniform(-2e-3, 2e-3, n),
-        wdl=rng.uniform(-2e-2, 2e-2, n),
-        xt=u - rng.uniform(0.0, 0.6, n),
-        wt=rng.uniform(-2e-3, 2e-3, n),
-        wdt=rng.uniform(-2e-2, 2e-2, n),
-        k=rng.uniform(1.5e4, 3e4, n),
-        l0=rng.uniform(0.95, 1.05, n),
-        c=rng.uniform(100.0, 900.0, n),
-        ltd=rng.uniform(0.9, 1.0, n),
-        iden=rng.uniform(10.0, 100.0, n),
-    )
+def _lockstep(walker_arrays, walker, n):
+    """n copies of one walker, all starting at the same place and instant."""
+    return walker_arrays(walker, np.full(n, -2.0), 0.9831, arrival=np.zeros(n))
 
 
-def test_stance_leg_is_the_two_leg_evaluation_in_single_support_bitwise():
-    """With ds = 0 the trailing leg's terms are exact zeros and the damper share is exactly
-    1, so the stance-leg leaf must give bitwise the two-leg leaf's force, load, leg length,
-    dissipated power, deck power and spring energy (both compiled with the crowd's
-    fast-math). A last-digit difference here would make a crowd's result depend on slot
-    order through more than the modal-load sum."""
-    rng = np.random.default_rng(11)
-    s = _random_states(rng, 500)
-    for a in range(500):
-        stance = [s[q][a] for q in ("u", "z", "ud", "zd", "xl", "wl", "wdl")]
-        body = [s[q][a] for q in ("k", "l0", "c")]
-        trailing = [s[q][a] for q in ("xt", "wt", "wdt")]
-        fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = K._legs_crowd(
-            *stance, *trailing, *body, 0.0, s["ltd"][a], s["iden"][a]
-        )
-        sfx, splz, sL, spdiss, spdeck, sespr = K._stance_leg_crowd(*stance, *body)
-        assert ptz == 0.0
-        assert (sfx, splz, splz, sL, spdiss, spdeck, sespr) == (fx, fz, plz, L, pdiss, pdeck, espr)
+def test_identical_walkers_through_the_split_end_bitwise_alike(paper_walker, paper_bridge3, walker_arrays):
+    """On the bridge, in lock-step: at any instant some copies sit below the split (two-leg
+    loop) and some above it (stance-leg loop), so a last-digit difference between the two
+    evaluations in single support, or a row a swap left behind, would part them."""
+    s = SolverSettings(dt=1e-3)
+    wa = _lockstep(walker_arrays, paper_walker, 20)
+    r = engine.run_walkers(wa, paper_bridge3, paper_bridge3.span, s, stations=(21.0,), repair_from=REPAIR)
+    oc = r.outcomes
+    assert np.all(oc.n_touchdowns > 20)  # they crossed the deck, through many events
+    # every walker saw the same deck and took the same repairs: any row left behind by a
+    # swap (state, foot shapes, accumulators) would make one of them differ
+    for j in range(1, wa.n):
+        np.testing.assert_array_equal(oc.final_state[j], oc.final_state[0])
+        assert oc.control_work[j] == oc.control_work[0]
+        assert oc.max_grf[j] == oc.max_grf[0]
+        assert oc.end_time[j] == oc.end_time[0]
+        np.testing.assert_array_equal(oc.last_touchdown[j], oc.last_touchdown[0])
 
 
-def _slots(rng, n, nm, ds):
-    """A work array whose every entry names its slot (row r of slot a holds 1000 a + r),
-    feet shapes likewise, and slot maps act/pos of a shuffled set of walkers."""
-    WS = np.zeros((K.NWS, n + 8))
-    for a in range(n):
-        WS[:, a] = 1000.0 * a + np.arange(K.NWS)
-    WS[K.WS_DS, :n] = ds
-    PL = rng.normal(size=(nm, n + 8))
-    PT = rng.normal(size=(nm, n + 8))
-    act = np.zeros(n + 8, np.int64)
-    act[:n] = rng.permutation(n)
-    pos = np.full(n + 8, -1, np.int64)
-    pos[act[:n]] = np.arange(n)
-    return WS, PL, PT, act, pos
-
-
-def _assert_whole_walkers_moved(before, after, n):
-    """Every walker's slot contents (all rows, both feet's shapes) moved together, and
-    act/pos still invert each other."""
-    WS0, PL0, PT0, act0, _ = before
-    WS1, PL1, PT1, act1, pos1 = after
-    assert sorted(act1[:n]) == list(range(n))
-    np.testing.assert_array_equal(act1[pos1[act1[:n]]], act1[:n])
-    col0 = {act0[a]: a for a in range(n)}
-    for a in range(n):
-        j = act1[a]
-        b = col0[j]
-        np.testing.assert_array_equal(WS1[:, a], WS0[:, b])
-        np.testing.assert_array_equal(PL1[:, a], PL0[:, b])
-        np.testing.assert_array_equal(PT1[:, a], PT0[:, b])
-
-
-@pytest.mark.parametrize("n, frac", [(4, 0.5), (37, 0.3), (100, 0.3), (9, 0.0), (9, 1.0)])
-def test_partition_puts_double_support_first_and_moves_whole_walkers(n, frac):
-    rng = np.random.default_rng(n)
-    ds = (rng.random(n) < frac).astype(float)
-    before = _slots(rng, n, 3, ds)
-    after = tuple(x.copy() for x in before)
-    nds = K._partition(n, *after)
-    assert nds == int(ds.sum())
-    assert np.all(after[0][K.WS_DS, :nds] == 1.0) and np.all(after[0][K.WS_DS, nds:n] == 0.0)
-    _assert_whole_walkers_moved(before, after, n)
-    # untouched beyond the walkers (the padding slots)
-    np.testing.assert_array_equal(after[0][:, n:], before[0][:, n:])
-
-
-def test_keep_split_moves_touch_downs_below_the_split_or_reports_no_room():
-    """Walkers that touched down above the split (a >= nd) go to single-support slots below
-    it; with fewer such slots than touch-downs it says so (the kernel then partitions
-    again) and still moves whole walkers."""
-    rng = np.random.default_rng(3)
-    n, nd = 40, 16
-    ds = np.zeros(n)
-    ds[:12] = 1.0  # 12 in double support below the split, 4 free slots (12..15)
-    ds[[20, 33, 39]] = 1.0  # three touch-downs above it
-    before = _slots(rng, n, 3, ds)
-    after = tuple(x.copy() for x in before)
-    assert K._keep_split(nd, n, *after)
-    assert np.all(after[0][K.WS_DS, nd:n] == 0.0)
-    assert after[0][K.WS_DS, :nd].sum() == 15.0
-    _assert_whole_walkers_moved(before, after, n)
-    ds[[21, 22]] = 1.0  # five touch-downs, four free slots
-    before = _slots(rng, n, 3, ds)
-    after = tuple(x.copy() for x in before)
-    assert not K._keep_split(nd, n, *after)
-    _assert_whole_walkers_moved(before, after, n)
+@pytest.mark.parametrize("spread", [0.0, 0.4])
+def test_split_crowd_on_rigid_ground_is_each_walker_alone(paper_walker, walker_arrays, spread):
+    """Without a deck the repair is exact, so each walker of the crowd, split, swapped and
+    re-partitioned, must walk as the same walker alone (global scheme, no split): a walker
+    evaluated with the wrong legs, or two walkers' rows or slot maps mixed by a swap, would
+    change its record, not a last digit. In lock-step (spread 0) all touch down in one step
+    and the no-room path runs; with arrivals spread over 0.4 s the touch-downs above the
+    split come one by one and are swapped below it."""
+    s = SolverSettings(dt=1e-3)
+    # each from its own place, so that every walker's record is its own
+    x0 = -2.0 - 0.1 * np.arange(20)
+    wa = walker_arrays(paper_walker, x0, 0.9831, arrival=np.linspace(0.0, spread, 20))
+    crowd = engine.run_walkers(wa, None, 25.0, s, repair_from=REPAIR).outcomes
+    for j in range(wa.n):
+        alone = engine.run_walkers(wa.take([j]), None, 25.0, s, repair_from=GLOBAL).outcomes
+        assert alone.n_touchdowns[0] > 20
+        # the same RK4 substeps; only the rounding of separately compiled code paths
+        # differs (fused multiply-adds): 1e-11 relative, as in test_event_repair
+        np.testing.assert_allclose(crowd.final_state[j], alone.final_state[0], rtol=1e-11, atol=1e-12)
+        assert crowd.n_touchdowns[j] == alone.n_touchdowns[0]
+        np.testing.assert_allclose(crowd.control_work[j], alone.control_work[0], rtol=1e-11)
+        np.testing.assert_allclose(crowd.end_time[j], alone.end_time[0], rtol=1e-11)
