@@ -5,10 +5,12 @@ the others through the stance leg alone; touch-downs above the split are swapped
 after the step, or, with no room left there, the step returns to ``run`` to partition again.
 That bookkeeping is right only if it moves whole walkers (every row of a slot, its feet's
 mode shapes and the slot maps together) and if the stance-leg evaluation is the two-leg one
-in single support. Identical walkers in lock-step make any slip visible: they must end
-bitwise alike, whatever slots they went through, and on rigid ground each must walk as the
-same walker alone. Twenty of them touch down in the same step with fewer free slots below
-the split than touch-downs above it, so the no-room path runs too.
+in single support. Identical walkers in lock-step on the bridge must end bitwise alike
+although the first single-support phase runs 8 of them through the two-leg loop and 12
+through the stance-leg loop; then all twenty touch down in one step with fewer free slots
+below the split than touch-downs above it, so the no-room path runs. On rigid ground, from
+different places (lock-step, and with arrivals spread so that touch-downs are swapped below
+the split one by one), each must walk as the same walker alone.
 (tests/validation/analytic/test_event_repair.py covers mixed crowds of 6 and 12 walkers,
 which run split as well.)
 """
@@ -31,16 +33,18 @@ def _lockstep(walker_arrays, walker, n):
 
 
 def test_identical_walkers_through_the_split_end_bitwise_alike(paper_walker, paper_bridge3, walker_arrays):
-    """On the bridge, in lock-step: at any instant some copies sit below the split (two-leg
-    loop) and some above it (stance-leg loop), so a last-digit difference between the two
-    evaluations in single support, or a row a swap left behind, would part them."""
+    """On the bridge, in lock-step. At the start all are in single support: the split (the
+    4 spare slots rounded to 8) runs copies 0-7 through the two-leg loop and 8-19 through
+    the stance-leg loop, so a last-digit difference between the two evaluations would part
+    them; their common touch-down then takes the no-room path (back to run(), partitioned
+    again), which must leave every copy's rows whole. (Swaps between identical copies
+    would be invisible here: the rigid-ground test below spreads them.)"""
     s = SolverSettings(dt=1e-3)
     wa = _lockstep(walker_arrays, paper_walker, 20)
     r = engine.run_walkers(wa, paper_bridge3, paper_bridge3.span, s, stations=(21.0,), repair_from=REPAIR)
     oc = r.outcomes
     assert np.all(oc.n_touchdowns > 20)  # they crossed the deck, through many events
-    # every walker saw the same deck and took the same repairs: any row left behind by a
-    # swap (state, foot shapes, accumulators) would make one of them differ
+    # every walker saw the same deck and took the same repairs, whichever loop evaluated it
     for j in range(1, wa.n):
         np.testing.assert_array_equal(oc.final_state[j], oc.final_state[0])
         assert oc.control_work[j] == oc.control_work[0]
