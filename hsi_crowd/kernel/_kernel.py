@@ -72,7 +72,7 @@ events): the walkers in double support first, and the slots from a boundary fixe
 whole call (so that those alias checks stay hoisted) hold walkers in single support only,
 which take the stance leg alone. The order of the slots enters only the sums over them
 (the modal loads, the repairs' deck corrections): a crowd's results then differ from
-those of another slot order at the rounding level (1.8e-13 relative at most over 10
+those of another slot order at the rounding level (5.8e-13 relative at most over 50
 Setra class III realizations). One walker (RK4) takes its event-free steps in
 :func:`_walker_steps`, a function of its own with the walker's state in registers
 (the same operations in the same order; a step with an event is handed back to
