@@ -66,7 +66,10 @@ simple loops over the walkers that LLVM vectorises (both legs branch-free throug
 a double-support weight, the feet's mode shapes cached at touch-down, at most four
 arrays written per loop so that the runtime alias checks stay few, and those
 checks are hoisted to the entry of :func:`_steps`); below ``_NVEC`` walkers a
-fused scalar loop is used instead. In repair mode the slots are ordered by support
+fused scalar loop is used instead. Crowds of up to ``_S`` walkers on a 3-mode deck take
+one pass per support range instead (:func:`_evaluate_flat`: the deck under the feet, the
+legs and the RK4 update together), over rows of the fixed length ``_S`` indexed at that
+compile-time stride, which lets LLVM prove them independent without runtime checks. In repair mode the slots are ordered by support
 (:func:`_partition` on entry of :func:`_steps`, :func:`_keep_split` after repaired
 events): the walkers in double support first, and the slots from a boundary fixed for the
 whole call (so that those alias checks stay hoisted) hold walkers in single support only,
@@ -673,6 +676,10 @@ def _modal_sum(F, a, Y, nm):
 
 
 _SPLIT_SLACK = 4  # single-support slots kept below the split for walkers touching down
+# [slots] the row length of WS, PL and PT for crowds of up to _S walkers: the stage
+# evaluation then indexes their rows through flat views at this compile-time stride
+# (see _evaluate_flat); 520 (4160 bytes) so that rows do not fall on the same cache sets
+_S = 520
 _NVEC = 4  # walkers on the deck from which the stage evaluation takes the vectorised path
 _EV_TOL = 1e-11  # [m] event residual above which the substep is polished by Newton steps
 _J_FULL, _J_SUB = 1, 2  # jobs of the interval loop: whole remaining step / substep to an event
@@ -1657,10 +1664,6 @@ def _evaluate_crowd(stage, stats_pending, n, nv, nd, cont, WV, DV, PL, PT, nm):
     dzdd = WV[WS_DZDD]
     plz_ = WV[WS_PLZ]
     ptz_ = WV[WS_PTZ]
-    ll_ = WV[WS_LL]
-    lt_ = WV[WS_LT]
-    espr_ = WV[WS_ESPR]
-    fce_ = WV[WS_FCE]
     wl_ = WV[WS_WL]
     wdl_ = WV[WS_WDL]
     wt_ = WV[WS_WT]
@@ -1745,6 +1748,38 @@ def _evaluate_crowd(stage, stats_pending, n, nv, nd, cont, WV, DV, PL, PT, nm):
         dzdd[b] = plz * im_[b] - G
         plz_[b] = plz
         ptz_[b] = 0.0
+    _evaluate_ends(stage, stats_pending, nv, nd, cont, WV)
+    _slot_loads(Q, plz_, ptz_, PL, PT, nm, n)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _evaluate_ends(stage, stats_pending, nv, nd, cont, WV):
+    """A crowd's extra outputs at the ends of an interval: leg lengths, spring energy and the
+    control force of the evaluation (both legs over [0, nd), the stance leg over [nd, nv)),
+    in a pass of their own (LLVM vectorises the stage loops only with few rows written)."""
+    eu = WV[WS_SU]
+    ez = WV[WS_SZ]
+    eud = WV[WS_SUD]
+    ezd = WV[WS_SZD]
+    ll_ = WV[WS_LL]
+    lt_ = WV[WS_LT]
+    espr_ = WV[WS_ESPR]
+    fce_ = WV[WS_FCE]
+    wl_ = WV[WS_WL]
+    wdl_ = WV[WS_WDL]
+    wt_ = WV[WS_WT]
+    wdt_ = WV[WS_WDT]
+    k_ = WV[WS_K]
+    l0_ = WV[WS_L0]
+    c_ = WV[WS_C]
+    xl_ = WV[WS_XL]
+    xt_ = WV[WS_XT]
+    ds_ = WV[WS_DS]
+    ltd_ = WV[WS_LTD]
+    iden_ = WV[WS_IDEN]
+    fc_ = WV[WS_FC]
+    und = np.uint64(nd)
+    unv = np.uint64(nv)
     # (at the start of an interval after an event only the first stage is needed)
     ext = stage == STAGE_END or (stage == STAGE_START and stats_pending)
     if ext and cont:
@@ -1780,11 +1815,149 @@ def _evaluate_crowd(stage, stats_pending, n, nv, nd, cont, WV, DV, PL, PT, nm):
             ll_[b] = L
             espr_[b] = 0.5 * k_[b] * (dl * dl)
             fce_[b] = fc_[b]
-    _slot_loads(Q, plz_, ptz_, PL, PT, nm, n)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _evaluate(stage, stats_pending, h, n, nv, nd, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT):
+def _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2):
+    """Slot a of _evaluate_flat's two-leg loop: the deck under both feet (3 modes, in the
+    order of _evaluate_crowd's sums), both legs, the accelerations and leg loads into the
+    rows. W1, P1, T1: flat views of WS, PL, PT (row r of slot a at r * _S + a). Returns
+    (u'', z'')."""
+    p = P1[a]
+    q = T1[a]
+    wl = p * y0
+    wdl = p * v0
+    wt = q * y0
+    wdt = q * v0
+    p = P1[_S + a]
+    q = T1[_S + a]
+    wl += p * y1
+    wdl += p * v1
+    wt += q * y1
+    wdt += q * v1
+    p = P1[2 * _S + a]
+    q = T1[2 * _S + a]
+    wl += p * y2
+    wdl += p * v2
+    wt += q * y2
+    wdt += q * v2
+    W1[WS_WL * _S + a] = wl
+    W1[WS_WDL * _S + a] = wdl
+    W1[WS_WT * _S + a] = wt
+    W1[WS_WDT * _S + a] = wdt
+    uud = W1[WS_SUD * _S + a]
+    im = W1[WS_IM * _S + a]
+    fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
+        W1[WS_SU * _S + a], W1[WS_SZ * _S + a], uud, W1[WS_SZD * _S + a], W1[WS_XL * _S + a], wl, wdl,
+        W1[WS_XT * _S + a], wt, wdt, W1[WS_K * _S + a], W1[WS_L0 * _S + a], W1[WS_C * _S + a],
+        W1[WS_DS * _S + a], W1[WS_LTD * _S + a], W1[WS_IDEN * _S + a])
+    if cont:
+        fcv = _f_continuous(pdiss, pdeck, uud)
+    else:
+        fcv = W1[WS_FC * _S + a]
+    xdd = (fx + fcv) * im
+    ydd = fz * im - G
+    W1[WS_DUDD * _S + a] = xdd
+    W1[WS_DZDD * _S + a] = ydd
+    W1[WS_PLZ * _S + a] = plz
+    W1[WS_PTZ * _S + a] = ptz
+    return xdd, ydd
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _flat_single(b, cont, W1, P1, y0, v0, y1, v1, y2, v2):
+    """Slot b of _evaluate_flat's stance-leg loop (single support): as _flat_double with the
+    stance leg alone. (W1, P1 here start at the loop's first slot.) Returns (u'', z'')."""
+    p = P1[b]
+    wl = p * y0
+    wdl = p * v0
+    p = P1[_S + b]
+    wl += p * y1
+    wdl += p * v1
+    p = P1[2 * _S + b]
+    wl += p * y2
+    wdl += p * v2
+    W1[WS_WL * _S + b] = wl
+    W1[WS_WDL * _S + b] = wdl
+    uud = W1[WS_SUD * _S + b]
+    im = W1[WS_IM * _S + b]
+    fx, plz, L, pdiss, pdeck, espr = _stance_leg_crowd(
+        W1[WS_SU * _S + b], W1[WS_SZ * _S + b], uud, W1[WS_SZD * _S + b], W1[WS_XL * _S + b], wl, wdl,
+        W1[WS_K * _S + b], W1[WS_L0 * _S + b], W1[WS_C * _S + b])
+    if cont:
+        fcv = _f_continuous(pdiss, pdeck, uud)
+    else:
+        fcv = W1[WS_FC * _S + b]
+    xdd = (fx + fcv) * im
+    ydd = plz * im - G
+    W1[WS_DUDD * _S + b] = xdd
+    W1[WS_DZDD * _S + b] = ydd
+    W1[WS_PLZ * _S + b] = plz
+    W1[WS_PTZ * _S + b] = 0.0
+    return xdd, ydd
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _flat_rk4(a, W1, wgt, cn, xdd, ydd):
+    """_rk4_walkers for slot a of a flat view, with the accelerations just evaluated."""
+    uud = W1[WS_SUD * _S + a]
+    zzd = W1[WS_SZD * _S + a]
+    W1[WS_U1 * _S + a] += wgt * uud
+    W1[WS_Z1 * _S + a] += wgt * zzd
+    W1[WS_UD1 * _S + a] += wgt * xdd
+    W1[WS_ZD1 * _S + a] += wgt * ydd
+    W1[WS_SU * _S + a] = W1[WS_U * _S + a] + cn * uud
+    W1[WS_SZ * _S + a] = W1[WS_Z * _S + a] + cn * zzd
+    W1[WS_SUD * _S + a] = W1[WS_UD * _S + a] + cn * xdd
+    W1[WS_SZD * _S + a] = W1[WS_ZD * _S + a] + cn * ydd
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _evaluate_flat(stage, stats_pending, h, nv, nd, cont, upd, flat_views, WV, DV):
+    """:func:`_evaluate_crowd` and, after stages 2-4 (upd), :func:`_rk4_walkers` in one pass
+    over the slots per support range: crowds of up to _S walkers with 3 modes (the default).
+
+    Those loops read and write about 30 rows. Over row views LLVM would guard them with
+    hundreds of runtime alias checks, above its limit of 128, and not vectorise them
+    (the reason _evaluate_crowd writes few rows per loop). Through flat views whose row
+    stride is the compile-time constant _S, larger than any trip count, it proves the
+    rows independent without checks. The stance-leg loop runs from 0 over views that start
+    at nd (made once per call of _steps): a loop starting at a runtime offset was not
+    vectorised ("unsafe indirect dependence"). The arithmetic is _evaluate_crowd's; the
+    legs' contracted products are placed by LLVM from their operands' definitions, so that
+    with the deck's deflection in registers instead of loaded from a row some fused
+    multiply-adds fall on the other product: results differ in the last bits."""
+    W1, P1, T1, W1s, P1s = flat_views
+    SY = DV[DK_SY]
+    SV = DV[DK_SV]
+    y0 = SY[0]
+    v0 = SV[0]
+    y1 = SY[1]
+    v1 = SV[1]
+    y2 = SY[2]
+    v2 = SV[2]
+    wgt = h / 3.0 if stage < STAGE_4 else h / 6.0
+    cn = 0.5 * h if stage == STAGE_2 else h
+    m_d = min(nd, _S)
+    ns = min(min(nv, _S) - max(m_d, 0), _S)
+    if upd:
+        for a in range(m_d):
+            xdd, ydd = _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2)
+            _flat_rk4(a, W1, wgt, cn, xdd, ydd)
+        for j in range(ns):
+            xdd, ydd = _flat_single(j, cont, W1s, P1s, y0, v0, y1, v1, y2, v2)
+            _flat_rk4(j, W1s, wgt, cn, xdd, ydd)
+    else:
+        for a in range(m_d):
+            _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2)
+        for j in range(ns):
+            _flat_single(j, cont, W1s, P1s, y0, v0, y1, v1, y2, v2)
+    _evaluate_ends(stage, stats_pending, nv, nd, cont, WV)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _evaluate(stage, stats_pending, h, n, nv, nd, cont, rk4, rep, flat, flat_views, WS, WV, DK, DV, deck, Yb, Vb,
+              PL, PT):
     """Evaluation of the whole system at the stage rows (walkers' SU..SZD, deck's SY, SV):
     the deck under every foot, both legs of every walker (branch-free, ds = 1 in double
     support; a crowd's single-support slots from nd on take the stance leg alone, see
@@ -1822,7 +1995,12 @@ def _evaluate(stage, stats_pending, h, n, nv, nd, cont, rk4, rep, WS, WV, DK, DV
     V1 = DV[DK_V1]
     DA = DV[DK_DA]
     Q = DV[DK_Q]
-    if n >= _NVEC:
+    if flat:
+        # (the walkers' RK4 update of stages 2-4 included: _steps skips _rk4_walkers)
+        _evaluate_flat(stage, stats_pending, h, nv, nd, cont, rk4 and stage >= STAGE_2 and stage <= STAGE_4,
+                       flat_views, WV, DV)
+        _slot_loads(Q, plz_, ptz_, PL, PT, nm, n)
+    elif n >= _NVEC:
         _evaluate_crowd(stage, stats_pending, n, nv, nd, cont, WV, DV, PL, PT, nm)
     else:
         # (Q is zero here: the loop over the modes below resets it)
@@ -2459,6 +2637,13 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     one_rk4 = rk4 and n == 1 and not rep
     diag = C.shape[0] > NC
     nv, nd = _slot_ranges(n, rep, WS, PL, PT, act, pos)
+    # crowds of up to _S walkers, 3 modes: the one-pass evaluation over flat views (made
+    # once per call, unowned: reference counting in its loops would stop the vectoriser)
+    flat = n >= _NVEC and nm == 3 and WS.shape[1] == _S
+    W1 = _unowned(WS.reshape(WS.size))
+    P1 = _unowned(PL.reshape(PL.size))
+    c0 = max(min(nd, _S), 0)
+    flat_views = (W1, P1, _unowned(PT.reshape(PT.size)), _unowned(W1[c0:]), _unowned(P1[c0:]))
     step = IS[IS_STEP]
     need_eval = IS[IS_NEED_EVAL] != 0
     nxt = IS[IS_NEXT]
@@ -2509,7 +2694,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                     need_trial = False
                     _newmark_state(h, n, WV, DV, Yb, Vb, nm, True)
                 _stage_state(stage, nv, WV, DV, Yb, Vb, nm)
-                _evaluate(stage, stats_pending, h, n, nv, nd, cont, rk4, rep, WS, WV, DK, DV, deck, Yb, Vb, PL, PT)
+                _evaluate(stage, stats_pending, h, n, nv, nd, cont, rk4, rep, flat, flat_views, WS, WV, DK, DV, deck,
+                          Yb, Vb, PL, PT)
                 if stage == STAGE_START:
                     _first_stage(nv, WV, DV, nm)
                     have_k1 = True
@@ -2521,7 +2707,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
                 if stage == STAGE_END:
                     break
                 if rk4:
-                    _rk4_walkers(stage, h, nv, WS, WV)
+                    if not flat:
+                        _rk4_walkers(stage, h, nv, WS, WV)
                     if stage < STAGE_4:
                         stage += 1
                         continue
@@ -2671,6 +2858,8 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
     N = PD.shape[1]
     nm = om.shape[0]
     NW = ((max(N, 1) + 7) // 8) * 8  # slots, padded for the vectorised loops
+    if N >= _NVEC and NW <= _S:
+        NW = _S  # the fixed row length of _evaluate_flat
     nmp = max(nm, 1)
     act = np.zeros(NW, np.int64)
     pos = np.full(NW, -1, np.int64)
