@@ -216,7 +216,7 @@ WS_CARRIED = (WS_U, WS_Z, WS_UD, WS_ZD, WS_K1U, WS_K1Z, WS_LL, WS_M, WS_IM, WS_K
  DK_NMA, DK_NMS,  # Newmark: accelerations at the end, iterated; 1 + h xi om + h^2 om^2 / 4
  DK_YTH,  # scratch: the interpolant's displacements in the event search
  DK_SCRATCH,  # scratch: mode shapes at a point
- DK_PHIMAX,  # largest |shape| of each mode (bounds of the event screen)
+ DK_PHIHI,  # largest value of each mode's shape over the deck (bounds of the event screen)
  ) = range(15)
 DK_STAGE_A = 15  # 5 rows: deck accelerations of the evaluations of the current interval, by stage
 DK_HERMITE = 20  # 6 rows: quintic Hermite coefficients of the deck's step (in the step fraction)
@@ -228,8 +228,9 @@ DK_QE = 42  # the repaired walker's modal load in the end evaluation of the step
 DK_O2Y, DK_O2V, DK_O4Y, DK_O4V = 43, 44, 45, 46  # the rest of the deck at a substep's middle and end
 DK_ZEY, DK_ZEV, DK_ZAY, DK_ZAV, DK_ZSY, DK_ZSV = 47, 48, 49, 50, 51, 52  # walker's response: end, sums, stage
 DK_EA = 53  # deck acceleration under the walker at the end of the step
-NDK = 54
-assert NDK == 54 and NWS == 55  # _rows() spells out 54 rows (WS_FLAG, the 55th, is taken apart)
+DK_PHILO = 54  # smallest value of each mode's shape over the deck (taken apart from _rows, as WS_FLAG)
+NDK = 55
+assert NDK == 55 and NWS == 55  # _rows() spells out 54 rows (WS_FLAG and DK_PHILO, the 55th, are taken apart)
 # entries of wk, one walker's data for the event search on the interpolant of an interval
 (WK_U0, WK_UD0, WK_UDD0, WK_U1, WK_UD1, WK_UDD1,  # u, u', u'' at both ends
  WK_Z0, WK_ZD0, WK_ZDD0, WK_Z1, WK_ZD1, WK_ZDD1,  # z, z', z'' at both ends
@@ -516,13 +517,14 @@ _ROOT_TOL = 1e-13
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a):
+def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, g_start, g_end):
     """Event instant (fraction of the step) on the interpolant, Illinois regula falsi.
 
     The event function is evaluated on the quintic Hermite interpolant of the step
-    (the walker's u, z from wk, the modes from the six arrays). Returns (theta,
-    slope dg/dtheta there); theta = -1 if the interpolant shows no crossing from > 0
-    to <= 0 over the step.
+    (the walker's u, z from wk, the modes from the six arrays). g_start > 0 and
+    g_end <= 0 are its values at the ends when the screen has computed them (else 0 and
+    1): they are not evaluated again. Returns (theta, slope dg/dtheta there); theta = -1
+    if the interpolant shows no crossing from > 0 to <= 0 over the step.
     """
     # (one evaluation site; stage 0: g(0), 1: g(1), 2: the iteration, 3 and 4: g at
     # tc +- d for the slope, 5: done)
@@ -541,6 +543,19 @@ def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a):
     res = -1.0
     slope = 0.0
     stage = 0
+    if g_start > 0.0:
+        # the event function at the ends, known to the screen (bitwise what the
+        # interpolant gives there: the quintic Hermite basis is exactly 1 and 0 at the ends)
+        ga = g_start
+        th = 1.0
+        stage = 1
+        if g_end <= 0.0:
+            gb = g_end
+            stage = 2
+            tc = tb - gb * (tb - ta) / (gb - ga)
+            if not (tc > ta and tc < tb):
+                tc = 0.5 * (ta + tb)
+            th = tc
     while stage < 5:
         u = _qh(th, h, wk[WK_U0], wk[WK_UD0], wk[WK_UDD0], wk[WK_U1], wk[WK_UD1], wk[WK_UDD1])
         z = _qh(th, h, wk[WK_Z0], wk[WK_ZD0], wk[WK_ZDD0], wk[WK_Z1], wk[WK_ZD1], wk[WK_ZDD1])
@@ -1154,6 +1169,31 @@ def _paper_control(e0, E, du):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _held_force(paper, cont, dt, m, ud, zd, z, espr, e0, fce):
+    """The control force held over the coming grid step: the paper's (eq. 5, du = u' dt),
+    the continuous law's last value fce, or none. [N]"""
+    if paper:
+        return _paper_control(e0, _walker_energy(m, ud, zd, z, espr), ud * dt)
+    if cont:
+        return fce
+    return 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _walks_on(z, ud, zd, l0, sn, L_stance, single, xl, xt, u, span, top):
+    """A walker plainly walking on after a grid step, so that the end-of-step checks
+    (:func:`_stumble_reason`, leaving the deck) cannot fire for it: COM above l0 / 2 and
+    moving forward, the stance (leading) leg compressed, not descending with the swing
+    tip within reach of the deck (top: :func:`_deck_top`), not past the far end.
+    Branch-free (selects), so that the loop over a crowd vectorises."""
+    walks = (z >= 0.5 * l0) & (ud > 0.0) & (L_stance < l0)
+    near = single & (zd < 0.0) & (_tip_height(z, l0, sn) <= top)
+    xmin = xl if single else min(xl, xt)
+    past = (u > span) & (xmin > span)
+    return walks & (not near) & (not past)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _control_work(fc, u, ugrid, span, w, w_deck):
     """A walker's control work over a grid step, the held force fc times its horizontal
     travel u - ugrid, added to its total w and, if it was on the deck at the step's
@@ -1226,7 +1266,8 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
     length in double support) crosses from > 0 to <= 0 between the interval's states:
     s0 = (u, z, u', z', u'', z'') at the start, s1 = (u, z, u', z', u'', z'', trailing leg's
     length) at the end, ends = (Y, V, A at the start, Y, V, A at the end) of the deck.
-    bnd0, bnd1 bound |w| over the deck at both ends (a tip higher cannot touch down).
+    bnd0, bnd1 bound w over the deck from above at both ends (:func:`_deck_top`: a tip
+    higher cannot touch down).
     (States come as tuples: a call of more than 30 arguments compiles to a *args call,
     which Numba cannot inline.) Returns (kind, fraction, slope dg/dfraction) with
     wk filled for the search; kind -1 without a crossing; fraction 0 when the function
@@ -1240,6 +1281,8 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
     cs = WS[WS_COS, a]
     xf = 0.0
     g0 = 1.0
+    g_start = 0.0  # the event function at the ends where computed here (0 and 1: unknown)
+    g_end = 1.0
     if WS[WS_DS, a] == 0.0:
         if gait_mode and PD[A_NTD, act[a]] >= 1.0:
             ev = EV_VLO
@@ -1253,17 +1296,20 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
             hz1 = _tip_height(z1, l0, sn)
             if hz1 > bnd1:
                 return -1, 0.0, 0.0
-            if hz1 - _w_at(u1 + l0 * cs, Y1, nm, kind, tab, span) > 0.0:
+            g_end = hz1 - _w_at(u1 + l0 * cs, Y1, nm, kind, tab, span)
+            if g_end > 0.0:
                 return -1, 0.0, 0.0
             hz0 = _tip_height(z0, l0, sn)
             if hz0 <= bnd0:
                 g0 = hz0 - _w_at(u0 + l0 * cs, Y0, nm, kind, tab, span)
+                g_start = g0
     else:
         ev = EV_TO
         xf = WS[WS_XT, a]
         if l0 - lt1 > 0.0:
             return -1, 0.0, 0.0
         g0 = l0 - _leg_length(u0, z0, xf, _modal_sum(PT, a, Y0, nm))
+        g_start = g0
     if g0 <= 0.0:
         if allow_slip and g0 > -_EV_SLIP:
             return ev, 0.0, 0.0
@@ -1284,7 +1330,7 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
     wk[WK_SIN] = sn
     wk[WK_COS] = cs
     wk[WK_XF] = xf
-    th, gp = _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a)
+    th, gp = _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, g_start, g_end)
     if th < 0.0:
         # the interpolant does not resolve the sign change (|g| at the rounding level
         # at an end): take the end of the interval
@@ -1296,12 +1342,13 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
 
 @njit(cache=True, nogil=True, inline="always")
 def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st, ST, ring, top, rec,
-                rec_ped, PD, PI, pos, C):
+                rec_ped, PD, PI, pos, C, flat_rows, W1):
     """Bookkeeping at a grid point: every walker's energy and control force (paper eq. 5
     with du = u' dt, held over the step; the first stage corrected for it), its
     statistics on the deck; the station statistics (peaks, sums of squares, the running
     RMS over ring's window); the records (rec_now: this grid point is recorded); the step
-    counters."""
+    counters. A crowd with rows of the fixed length _S (flat_rows) takes the walkers' part
+    in one loop over the flat view W1 (:func:`_grid_walkers_flat`)."""
     su = WV[WS_U]
     sz = WV[WS_Z]
     sud = WV[WS_UD]
@@ -1320,18 +1367,17 @@ def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, 
     afmax_ = WV[WS_FMAX]
     agrf_ = WV[WS_GRFMAX]
     ugrid_ = WV[WS_UGRID]
+    if flat_rows:
+        _grid_walkers_flat(n, dt, paper, cont, span, W1)
+        _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI,
+                       pos, C)
+        return
     for a in range(n):
         u = su[a]
+        fc = _held_force(paper, cont, dt, m_[a], sud[a], szd[a], sz[a], espr_[a], e0_[a], fce_[a])
         if paper:
-            ud = sud[a]
-            E = _walker_energy(m_[a], ud, szd[a], sz[a], espr_[a])
-            fc = _paper_control(e0_[a], E, ud * dt)
             # first stage with the new force (it was evaluated with the old one)
             kudd[a] += (fc - fc_[a]) * im_[a]
-        elif cont:
-            fc = fce_[a]
-        else:
-            fc = 0.0
         fc_[a] = fc
         ugrid_[a] = u
         if n < _NVEC:
@@ -1345,6 +1391,27 @@ def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, 
             atdeck_[a], afsum_[a], afmax_[a], agrf_[a] = _deck_statistics(
                 (u >= 0.0) & (u <= span), fc_[a], plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a], agrf_[a])
     _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI, pos, C)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _grid_walkers_flat(n, dt, paper, cont, span, W1):
+    """The walkers' part of :func:`_grid_point` for a crowd with rows of the fixed length
+    _S, in one loop over the flat view W1 (row r of slot a at r * _S + a): at that
+    compile-time stride LLVM proves the 17 rows independent and vectorises the loop
+    without runtime alias checks (over row views it takes two loops, the second
+    vectorised behind checks: 1.7x the cycles at 40 walkers). The same arithmetic."""
+    for a in range(n):
+        u = W1[WS_U * _S + a]
+        fc = _held_force(paper, cont, dt, W1[WS_M * _S + a], W1[WS_UD * _S + a], W1[WS_ZD * _S + a],
+                         W1[WS_Z * _S + a], W1[WS_ESPR * _S + a], W1[WS_E0 * _S + a], W1[WS_FCE * _S + a])
+        if paper:
+            W1[WS_K1U * _S + a] += (fc - W1[WS_FC * _S + a]) * W1[WS_IM * _S + a]
+        W1[WS_FC * _S + a] = fc
+        W1[WS_UGRID * _S + a] = u
+        (W1[WS_TDECK * _S + a], W1[WS_FSUM * _S + a], W1[WS_FMAX * _S + a],
+         W1[WS_GRFMAX * _S + a]) = _deck_statistics(
+            (u >= 0.0) & (u <= span), fc, W1[WS_PLZ * _S + a] + W1[WS_PTZ * _S + a], dt, W1[WS_TDECK * _S + a],
+            W1[WS_FSUM * _S + a], W1[WS_FMAX * _S + a], W1[WS_GRFMAX * _S + a])
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -2302,12 +2369,22 @@ def _newmark_state(h, n, WV, DV, Yb, Vb, nm, into_stage):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _deck_bound(Y, phimax, nm):
-    """A bound of |w| over the deck from the modal displacements Y (padded for rounding)."""
+def _deck_top(Y, phihi, philo, nm):
+    """An upper bound of the deck's deflection w over the span from the modal displacements
+    Y: each mode's largest contribution, Y_i times the largest (phihi, >= 0) or the smallest
+    (philo, <= 0) value of its shape by the sign of Y_i, summed; padded by 1e-12 of the bound
+    of |w| for the rounding of w's evaluation. A swing-leg tip higher than this cannot touch
+    the deck. (Sharper than the bound of |w| when the crowd's weight sags the deck: the first
+    mode's shape is >= 0, so its sag lowers the bound instead of raising it.)"""
     b = 0.0
+    r = 0.0
     for i in range(nm):
-        b += abs(Y[i]) * phimax[i]
-    return b * (1.0 + 1e-12) + 1e-300
+        y = Y[i]
+        hi = phihi[i]
+        lo = philo[i]
+        b += y * (hi if y >= 0.0 else lo)
+        r += abs(y) * max(hi, -lo)
+    return b + r * 1e-12 + 1e-300
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -2327,9 +2404,8 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
     DA = DV[DK_DA]
     yth = DV[DK_YTH]
     scratch = DV[DK_SCRATCH]
-    phimax = DV[DK_PHIMAX]
-    bnd1 = _deck_bound(Y1, phimax, nm)
-    bnd0 = _deck_bound(Yb, phimax, nm)
+    bnd1 = _deck_top(Y1, DV[DK_PHIHI], DK[DK_PHILO], nm)
+    bnd0 = _deck_top(Yb, DV[DK_PHIHI], DK[DK_PHILO], nm)
     best = 2.0
     a_b = -1
     ev_b = -1
@@ -2401,11 +2477,12 @@ def _take_interval(nv, WV, DV, Yb, Vb, nm, with_derivatives):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act):
+def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act, flat_rows, W1):
     """After a grid step: every walker's control work over it (the held force times its
     horizontal travel), then whether it stumbled (:func:`_stumble_reason`) or has left the
     deck (its COM and every foot in contact past the far end), marked in row WS_REMOVE.
-    Returns the number of walkers marked."""
+    Returns the number of walkers marked. A crowd with rows of the fixed length _S
+    (flat_rows) takes its first pass over the flat view W1 (:func:`_end_walkers_flat`)."""
     om, xi, Mm, tab = deck
     nm = om.shape[0]
     su = WV[WS_U]
@@ -2417,35 +2494,33 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
     awc_ = WV[WS_WCTRL]
     awcd_ = WV[WS_WCTRL_DECK]
     rm_ = WV[WS_REMOVE]
-    phimax = DK[DK_PHIMAX]
     # a crowd's first pass (vectorised): the control work, and clearing the walkers that
-    # plainly walk on (COM above l0 / 2 and moving forward, the stance (leading) leg
-    # compressed, not descending with the swing tip within reach of the deck, not past
-    # the far end); the rest take the full checks below (exact: what those checks give
-    # for a cleared walker)
+    # plainly walk on (:func:`_walks_on`); the rest take the full checks below (exact:
+    # what those checks give for a cleared walker), none when every walker was cleared
     flag = WS[WS_FLAG]
     quick = n >= _NVEC and not need_eval and not gait_mode
     if quick:
-        bnd0 = _deck_bound(Yb, phimax, nm)
-        ds_ = WV[WS_DS]
-        l0_ = WV[WS_L0]
-        sn_ = WV[WS_SIN]
-        ll_ = WV[WS_LL]
-        xl_ = WV[WS_XL]
-        xt_ = WV[WS_XT]
-        for a in range(n):
-            awc_[a], awcd_[a] = _control_work(fc_[a], su[a], ugrid_[a], span, awc_[a], awcd_[a])
-        for a in range(n):
-            l0 = l0_[a]
-            z = sz[a]
-            single = ds_[a] == 0.0
-            walks = (z >= 0.5 * l0) & (sud[a] > 0.0) & (ll_[a] < l0)
-            near = single & (szd[a] < 0.0) & (_tip_height(z, l0, sn_[a]) <= bnd0)
-            xmin = xl_[a] if single else min(xl_[a], xt_[a])
-            past = (su[a] > span) & (xmin > span)
-            clear = walks & (not near) & (not past)
-            flag[a] = 0.0 if clear else 1.0
-            rm_[a] = 0.0
+        top = _deck_top(Yb, DV[DK_PHIHI], DK[DK_PHILO], nm)
+        if flat_rows:
+            n_flag = _end_walkers_flat(n, span, top, W1)
+        else:
+            ds_ = WV[WS_DS]
+            l0_ = WV[WS_L0]
+            sn_ = WV[WS_SIN]
+            ll_ = WV[WS_LL]
+            xl_ = WV[WS_XL]
+            xt_ = WV[WS_XT]
+            for a in range(n):
+                awc_[a], awcd_[a] = _control_work(fc_[a], su[a], ugrid_[a], span, awc_[a], awcd_[a])
+            n_flag = 0
+            for a in range(n):
+                clear = _walks_on(sz[a], sud[a], szd[a], l0_[a], sn_[a], ll_[a], ds_[a] == 0.0, xl_[a], xt_[a], su[a],
+                                  span, top)
+                flag[a] = 0.0 if clear else 1.0
+                rm_[a] = 0.0
+                n_flag += 0 if clear else 1
+        if n_flag == 0:
+            return 0
     n_rm = 0
     for a in range(n):
         if quick:
@@ -2462,7 +2537,7 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
             below = False
             if single and Ls < l0 and (not gait_mode or PD[A_NTD, j] < 1.0) and szd[a] < 0.0:
                 hz = _tip_height(sz[a], l0, WS[WS_SIN, a])
-                if hz <= _deck_bound(Yb, phimax, nm):
+                if hz <= _deck_top(Yb, DV[DK_PHIHI], DK[DK_PHILO], nm):
                     # descending with the swing-leg tip already below the deck: the apex
                     # stayed below the touch-down height
                     below = hz - _w_at(su[a] + l0 * WS[WS_COS, a], Yb, nm, kind, tab, span) <= 0.0
@@ -2482,6 +2557,26 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
         else:
             rm_[a] = 0.0
     return n_rm
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _end_walkers_flat(n, span, top, W1):
+    """The first pass of :func:`_end_of_step` for a crowd with rows of the fixed length _S,
+    in one loop over the flat view W1 (as :func:`_grid_walkers_flat`): the control work,
+    the flag of each walker not plainly walking on, zero in row WS_REMOVE. Returns the
+    number flagged."""
+    n_flag = 0
+    for a in range(n):
+        u = W1[WS_U * _S + a]
+        W1[WS_WCTRL * _S + a], W1[WS_WCTRL_DECK * _S + a] = _control_work(
+            W1[WS_FC * _S + a], u, W1[WS_UGRID * _S + a], span, W1[WS_WCTRL * _S + a], W1[WS_WCTRL_DECK * _S + a])
+        clear = _walks_on(W1[WS_Z * _S + a], W1[WS_UD * _S + a], W1[WS_ZD * _S + a], W1[WS_L0 * _S + a],
+                          W1[WS_SIN * _S + a], W1[WS_LL * _S + a], W1[WS_DS * _S + a] == 0.0, W1[WS_XL * _S + a],
+                          W1[WS_XT * _S + a], u, span, top)
+        W1[WS_FLAG * _S + a] = 0.0 if clear else 1.0
+        W1[WS_REMOVE * _S + a] = 0.0
+        n_flag += 0 if clear else 1
+    return n_flag
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -2530,7 +2625,8 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
     V1 = DV[DK_V1]
     DA = DV[DK_DA]
     yth = DV[DK_YTH]
-    phimax = DV[DK_PHIMAX]
+    phihi = DV[DK_PHIHI]
+    philo = DK[DK_PHILO]
     t_arrive = PD[P_T_ARRIVE, nxt] if nxt < N else np.inf
     rec_phase = step % rec_every  # kept by counting: the grid point is recorded at 0
     while step < n_steps_max:
@@ -2543,21 +2639,16 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
         sud = WS[WS_UD, 0]
         szd = WS[WS_ZD, 0]
         k1u = WS[WS_K1U, 0]
+        fc = _held_force(paper, cont, dt, WS[WS_M, 0], sud, szd, sz, WS[WS_ESPR, 0], WS[WS_E0, 0], WS[WS_FCE, 0])
         if paper:
-            E = _walker_energy(WS[WS_M, 0], sud, szd, sz, WS[WS_ESPR, 0])
-            fc = _paper_control(WS[WS_E0, 0], E, sud * dt)
             k1u += (fc - WS[WS_FC, 0]) * WS[WS_IM, 0]
-        elif cont:
-            fc = WS[WS_FCE, 0]
-        else:
-            fc = 0.0
         u1, z1, ud1, zd1, dudd, dzdd, plz, ptz, L, Lt, espr, fcv = _walker_rk4(dt, cont, fc, k1u, WS, DV, deck, Yb,
                                                                                 Vb, PL, PT)
         # the event screen of _screen_events (the deck's bounds serve the touch-down tests
         # only: taken when they can be reached)
         if WS[WS_DS, 0] == 0.0 and zd1 < 0.0:
-            bnd1 = _deck_bound(Y1, phimax, nm)
-            bnd0 = _deck_bound(Yb, phimax, nm)
+            bnd1 = _deck_top(Y1, phihi, philo, nm)
+            bnd0 = _deck_top(Yb, phihi, philo, nm)
         else:
             bnd1 = np.inf
             bnd0 = np.inf
@@ -2596,7 +2687,7 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
             A0[i] = DA[i]
         step += 1
         rec_phase = rec_phase + 1 if rec_phase + 1 < rec_every else 0
-        n_rm = _end_of_step(1, False, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act)
+        n_rm = _end_of_step(1, False, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act, False, WV[0])
         if n_rm > 0:
             IS[IS_N_REMOVE] = n_rm
             break
@@ -2637,9 +2728,11 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
     one_rk4 = rk4 and n == 1 and not rep
     diag = C.shape[0] > NC
     nv, nd = _slot_ranges(n, rep, WS, PL, PT, act, pos)
-    # crowds of up to _S walkers, 3 modes: the one-pass evaluation over flat views (made
-    # once per call, unowned: reference counting in its loops would stop the vectoriser)
-    flat = n >= _NVEC and nm == 3 and WS.shape[1] == _S
+    # crowds of up to _S walkers: rows of the fixed length _S, the bookkeeping loops over
+    # flat views (made once per call, unowned: reference counting in their loops would
+    # stop the vectoriser); on a 3-mode deck the one-pass evaluation too
+    flat_rows = n >= _NVEC and WS.shape[1] == _S
+    flat = flat_rows and nm == 3
     W1 = _unowned(WS.reshape(WS.size))
     P1 = _unowned(PL.reshape(PL.size))
     c0 = max(min(nd, _S), 0)
@@ -2674,7 +2767,7 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         while True:
             if stats_pending and have_k1:
                 _grid_point(step % rec_every == 0, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, DV, phi_st,
-                            ST, ring, top, rec, rec_ped, PD, PI, pos, C)
+                            ST, ring, top, rec, rec_ped, PD, PI, pos, C, flat_rows, W1)
                 stats_pending = False
             # ---- integrate [tt, tt + h] from its start: RK4 stages or Newmark
             # iterations, then (for a whole interval) the derivatives at its end, which
@@ -2797,7 +2890,8 @@ def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, 
         if C[C_STOP] != 0:
             break
         # ---- end-of-step checks: control work, stumbles, leaving the deck ----
-        n_rm = _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act)
+        n_rm = _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, PL, PD, act, flat_rows,
+                            W1)
         if n_rm > 0:
             IS[IS_N_REMOVE] = n_rm
             break
@@ -2874,14 +2968,21 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
     scratch = np.zeros(nmp)
     top = np.zeros(max(stats[1].shape[1], 1))  # the stations' ring sums whose running RMS was taken
     work = (WS, DK, PL, PT, act, pos, wk, wkb, PF, IS, top)
+    # the shapes' ranges over the span: sin(i pi x / L) in [0, 1] for the first mode and
+    # [-1, 1] for the others; a table's nodes (its linear interpolant stays within them),
+    # widened to hold 0 (the ground off the span, w = 0, is bounded too)
     for i in range(nmp):
-        DK[DK_PHIMAX, i] = 1.0
+        DK[DK_PHIHI, i] = 1.0
+        DK[DK_PHILO, i] = 0.0 if i == 0 else -1.0
     if kind != SHAPE_SINE:
         for i in range(nm):
-            mx = 0.0
+            hi = 0.0
+            lo = 0.0
             for q in range(tab.shape[1]):
-                mx = max(mx, abs(tab[i, q]))
-            DK[DK_PHIMAX, i] = mx
+                hi = max(hi, tab[i, q])
+                lo = min(lo, tab[i, q])
+            DK[DK_PHIHI, i] = hi
+            DK[DK_PHILO, i] = lo
     nact = 0
     nxt = 0
     t = 0.0

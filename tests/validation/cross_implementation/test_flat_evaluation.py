@@ -1,8 +1,10 @@
-"""The crowd's one-pass stage evaluation (hsi_crowd.kernel._kernel: _evaluate_flat) against the
-row-view loops it replaces.
+"""The crowd's loops over rows of a fixed length (hsi_crowd.kernel._kernel: _evaluate_flat, the
+one-pass stage evaluation; _grid_walkers_flat and _end_walkers_flat, the bookkeeping at a grid
+point and after a step) against the row-view loops they replace.
 
-Crowds of up to 520 walkers on a 3-mode deck take the one-pass evaluation, whose rows have a
-fixed length; larger crowds keep the loops over row views (_evaluate_crowd, _rk4_walkers).
+Crowds of up to 520 walkers take the flat loops (on a 3-mode deck the one-pass evaluation too),
+whose rows have a fixed length; larger crowds keep the loops over row views (_evaluate_crowd,
+_rk4_walkers, the walkers' loops of _grid_point and _end_of_step).
 The same 30 walkers are run twice: alone (the one-pass path) and followed by 491 walkers who
 arrive after the run's last step (the rows are then 528 slots long: the row-view path). The
 late walkers never enter, so both runs simulate the same physics, and the walkers' records
