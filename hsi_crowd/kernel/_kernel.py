@@ -552,9 +552,7 @@ def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, 
         if g_end <= 0.0:
             gb = g_end
             stage = 2
-            tc = tb - gb * (tb - ta) / (gb - ga)
-            if not (tc > ta and tc < tb):
-                tc = 0.5 * (ta + tb)
+            tc = _false_position(ta, tb, ga, gb)
             th = tc
     while stage < 5:
         u = _qh(th, h, wk[WK_U0], wk[WK_UD0], wk[WK_UDD0], wk[WK_U1], wk[WK_UD1], wk[WK_UDD1])
@@ -607,11 +605,19 @@ def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, 
             slope = (g1 - g) / (t1 - t0)
             stage = 5
             continue
-        tc = tb - gb * (tb - ta) / (gb - ga)
-        if not (tc > ta and tc < tb):
-            tc = 0.5 * (ta + tb)
+        tc = _false_position(ta, tb, ga, gb)
         th = tc
     return res, slope
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _false_position(ta, tb, ga, gb):
+    """The next iterate of :func:`_locate`'s regula falsi on [ta, tb] (g(ta) = ga > 0,
+    g(tb) = gb <= 0), the bisection where the secant leaves the open interval."""
+    tc = tb - gb * (tb - ta) / (gb - ga)
+    if not (tc > ta and tc < tb):
+        tc = 0.5 * (ta + tb)
+    return tc
 
 
 @njit(cache=True, nogil=True)
@@ -1369,27 +1375,26 @@ def _grid_point(rec_now, t, dt, n, paper, cont, span, WS, WV, deck, Yb, Vb, DK, 
     ugrid_ = WV[WS_UGRID]
     if flat_rows:
         _grid_walkers_flat(n, dt, paper, cont, span, W1)
-        _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI,
-                       pos, C)
-        return
-    for a in range(n):
-        u = su[a]
-        fc = _held_force(paper, cont, dt, m_[a], sud[a], szd[a], sz[a], espr_[a], e0_[a], fce_[a])
-        if paper:
-            # first stage with the new force (it was evaluated with the old one)
-            kudd[a] += (fc - fc_[a]) * im_[a]
-        fc_[a] = fc
-        ugrid_[a] = u
-        if n < _NVEC:
-            atdeck_[a], afsum_[a], afmax_[a], agrf_[a] = _deck_statistics(
-                (u >= 0.0) & (u <= span), fc, plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a], agrf_[a])
-    if n >= _NVEC:
-        # (a second loop for a crowd: with the selects of _deck_statistics it vectorises;
-        # one walker would pay more for the vector loop's checks than for its work)
+    else:
         for a in range(n):
-            u = ugrid_[a]
-            atdeck_[a], afsum_[a], afmax_[a], agrf_[a] = _deck_statistics(
-                (u >= 0.0) & (u <= span), fc_[a], plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a], agrf_[a])
+            u = su[a]
+            fc = _held_force(paper, cont, dt, m_[a], sud[a], szd[a], sz[a], espr_[a], e0_[a], fce_[a])
+            if paper:
+                # first stage with the new force (it was evaluated with the old one)
+                kudd[a] += (fc - fc_[a]) * im_[a]
+            fc_[a] = fc
+            ugrid_[a] = u
+            if n < _NVEC:
+                atdeck_[a], afsum_[a], afmax_[a], agrf_[a] = _deck_statistics(
+                    (u >= 0.0) & (u <= span), fc, plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a], agrf_[a])
+        if n >= _NVEC:
+            # (a second loop for a crowd: with the selects of _deck_statistics it vectorises;
+            # one walker would pay more for the vector loop's checks than for its work)
+            for a in range(n):
+                u = ugrid_[a]
+                atdeck_[a], afsum_[a], afmax_[a], agrf_[a] = _deck_statistics(
+                    (u >= 0.0) & (u <= span), fc_[a], plz_[a] + ptz_[a], dt, atdeck_[a], afsum_[a], afmax_[a],
+                    agrf_[a])
     _grid_stations(rec_now, t, n, span, WS, WV, deck, Yb, Vb, DV, phi_st, ST, ring, top, rec, rec_ped, PD, PI, pos, C)
 
 
