@@ -449,6 +449,12 @@ def _stance_leg_body(u, z, ud, zd, xl, wl, wdl, k, l0, c):
     return Fl * ex, plz, L, c * Ld * Ld, plz * wdl, 0.5 * k * (dl * dl)
 
 
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
+def _stance_leg(u, z, ud, zd, xl, wl, wdl, k, l0, c):
+    """:func:`_stance_leg_body` without fast-math (one walker's own steps, _walker_rk4)."""
+    return _stance_leg_body(u, z, ud, zd, xl, wl, wdl, k, l0, c)
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _stance_leg_crowd(u, z, ud, zd, xl, wl, wdl, k, l0, c):
     """:func:`_stance_leg_body` with FMA contraction (crowds only, as _legs_crowd)."""
@@ -2184,7 +2190,9 @@ def _walker_rk4(h, cont, fch, k1u, WS, DV, deck, Yb, Vb, PL, PT):
     (the stage loop of _steps passes it through the rows of WS at every stage). The
     arithmetic is that of _interval_start, the scalar branch of _evaluate and
     _rk4_walkers, operation for operation (bitwise the same results: the walker path is
-    compiled strictly). The start state is in the rows of WS but for the held control
+    compiled strictly), but that in single support the stance leg is evaluated alone
+    (:func:`_stance_leg`: the same values, the trailing leg's terms being exact zeros
+    there; its length only at the end evaluation). The start state is in the rows of WS but for the held control
     force fch and the first stage's u'' k1u (given: _walker_steps takes them before the
     grid point writes them); the modes' rows are left as the stage loop leaves them.
     Returns the end state (u, z, u', z'), its accelerations, the legs' vertical forces and
@@ -2249,8 +2257,19 @@ def _walker_rk4(h, cont, fch, k1u, WS, DV, deck, Yb, Vb, PL, PT):
     espr = 0.0
     fcv = 0.0
     for stage in range(STAGE_2, STAGE_END + 1):
-        fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(eu, ez, eud, ezd, xl, wl, wdl, xt, wt, wdt, k, l0, c,
-                                                            ds, ltd, iden)
+        if ds == 0.0:
+            # single support: the stance leg alone (the values of _legs with ds = 0 but for
+            # the signs of zeros: its trailing-leg terms are exact zeros there), one square
+            # root and one division fewer per evaluation; the trailing leg's length, which
+            # the rows keep, at the end evaluation only
+            fx, plz, L, pdiss, pdeck, espr = _stance_leg(eu, ez, eud, ezd, xl, wl, wdl, k, l0, c)
+            fz = plz
+            ptz = 0.0
+            if stage == STAGE_END:
+                Lt = _leg_length(eu, ez, xt, wt)
+        else:
+            fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs(eu, ez, eud, ezd, xl, wl, wdl, xt, wt, wdt, k, l0,
+                                                                c, ds, ltd, iden)
         if cont:
             fcv = _f_continuous(pdiss, pdeck, eud)
         else:
