@@ -222,14 +222,15 @@ _SBLK = 256  # samples of a block of modal_statistics: the modes first, then the
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
-def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
+def modal_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
     """Integrate the modes under the loads q (n_modes, n_samples) from rest, and the
     station statistics of every grid sample into ST (NST, n_stations).
 
     Exact for a load piecewise linear between the samples: with
     lambda = -xi om + i om_d, w_{n+1} = E w_n + c (I0 q_n + I1 q_{n+1}), E = e^{lambda dt},
     c = 1 / (i M om_d), I0 = E/lambda - (E - 1)/(lambda^2 dt),
-    I1 = (E - 1)/(lambda^2 dt) - 1/lambda; Y = Re w, Y' = Re(lambda w),
+    I1 = (E - 1)/(lambda^2 dt) - 1/lambda (coef: the rows E, c I0, c I1, lambda per mode,
+    complex, from ``engine.modal_recurrence``); Y = Re w, Y' = Re(lambda w),
     Y'' = q / M - 2 xi om Y' - om^2 Y. Station s: w_s = sum_i phi_st[s, i] Y_i, a_s the
     same of Y''. Running RMS over nwin samples (a ring with exact re-summation once
     per window); before the first full window ST_MAXRMS stays 0 and ST_RINGSUM, ST_N
@@ -247,24 +248,18 @@ def modal_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
     nm = q.shape[0]
     ns = q.shape[1]
     nst = phi_st.shape[0]
-    E = np.empty(nm, np.complex128)
-    c0 = np.empty(nm, np.complex128)
-    c1 = np.empty(nm, np.complex128)
-    lam = np.empty(nm, np.complex128)
+    # (the recurrence's coefficients come from NumPy: Numba compiles complex division and
+    # exp once per process, with the fast-math flags of whichever function needed them
+    # first, so that computed here their last bits depended on what the process had
+    # compiled before; seen as a cached copy that disagreed with a fresh one)
+    E = coef[0]
+    c0 = coef[1]
+    c1 = coef[2]
+    lam = coef[3]
     w = np.zeros(nm, np.complex128)
     kv = np.empty(nm)
     ky = np.empty(nm)
     for i in range(nm):
-        wd = om[i] * math.sqrt(1.0 - xi[i] * xi[i])
-        la = complex(-xi[i] * om[i], wd)
-        e = np.exp(la * dt)
-        i0 = e / la - (e - 1.0) / (la * la * dt)
-        i1 = (e - 1.0) / (la * la * dt) - 1.0 / la
-        c = 1.0 / (1j * Mm[i] * wd)
-        lam[i] = la
-        E[i] = e
-        c0[i] = c * i0
-        c1[i] = c * i1
         kv[i] = 2.0 * xi[i] * om[i]
         ky[i] = om[i] * om[i]
     nr = max(nwin, 1)

@@ -61,6 +61,7 @@ __all__ = [
     "footfall_modal_loads",
     "harmonic_modal_loads",
     "deck_response",
+    "modal_recurrence",
     "station_statistics",
 ]
 
@@ -656,6 +657,25 @@ def harmonic_modal_loads(q, dt, *, weight, frequency, phase, t0, t_on, t_off, x0
     )
 
 
+def modal_recurrence(om, xi, Mm, dt):
+    """Coefficients of the modes' exact recurrence for loads linear between samples dt [s]
+    apart: rows E = e^(lambda dt), c I0, c I1 and lambda = -xi om + i om_d, one column per
+    mode (om [rad/s], xi [-], Mm [kg]), with c = 1 / (i M om_d),
+    I0 = E / lambda - (E - 1) / (lambda^2 dt), I1 = (E - 1) / (lambda^2 dt) - 1 / lambda.
+
+    Computed with NumPy, whose complex arithmetic is fixed code: in a jitted function the
+    last bits of complex division and exp depended on what the process had compiled before
+    (Numba compiles them once per process, with the fast-math flags of their first user)."""
+    om, xi, Mm = (np.asarray(a, float) for a in (om, xi, Mm))
+    wd = om * np.sqrt(1.0 - xi * xi)
+    la = -xi * om + 1j * wd
+    e = np.exp(la * dt)
+    i0 = e / la - (e - 1.0) / (la * la * dt)
+    i1 = (e - 1.0) / (la * la * dt) - 1.0 / la
+    c = 1.0 / (1j * Mm * wd)
+    return np.ascontiguousarray(np.stack([e, c * i0, c * i1, la]))
+
+
 def deck_response(q, dt, om, xi, Mm, phi_st, nwin, time_series=False):
     """The modes under the modal loads ``q`` (n_modes, n_samples) [N] from rest, exact for
     loads linear between samples; returns (station statistics as :func:`station_statistics`,
@@ -664,5 +684,6 @@ def deck_response(q, dt, om, xi, Mm, phi_st, nwin, time_series=False):
     nst = phi_st.shape[0]
     ST = np.zeros((K.NST, nst))  # the coupled kernel's rows: the deck kernel shares its statistics
     rec = np.zeros((q.shape[1] if time_series else 0, 2 * nst))
-    nring = DKL.modal_statistics(q, float(dt), om, xi, Mm, phi_st, int(nwin), ST, rec)
+    coef = modal_recurrence(om, xi, Mm, float(dt))
+    nring = DKL.modal_statistics(q, coef, om, xi, Mm, phi_st, int(nwin), ST, rec)
     return station_statistics(ST, nring, nwin), (rec if time_series else None)

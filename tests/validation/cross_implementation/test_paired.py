@@ -276,32 +276,22 @@ def test_modal_statistics_running_rms_and_short_runs():
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _per_sample_statistics(q, dt, om, xi, Mm, phi_st, nwin, ST, rec):
+def _per_sample_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
     """The deck-alone statistics sample by sample, as they were computed before the block
     form (and as the coupled kernel's _station_sample / _station_window compute the HSI
     ones: restated here, since no test imports a kernel module): the modes' exact
     recurrence, then per station the modal sums, peaks, sums of squares, the running-RMS
     ring with its re-summation once per window and the largest running RMS at every
-    sample. The same compiler flags as the kernel (contraction only)."""
+    sample, from the recurrence's coefficients coef (``engine.modal_recurrence``). The same
+    compiler flags as the kernel (contraction only)."""
     nm = q.shape[0]
     ns = q.shape[1]
     nst = phi_st.shape[0]
-    E = np.empty(nm, np.complex128)
-    c0 = np.empty(nm, np.complex128)
-    c1 = np.empty(nm, np.complex128)
-    lam = np.empty(nm, np.complex128)
+    E = coef[0]
+    c0 = coef[1]
+    c1 = coef[2]
+    lam = coef[3]
     w = np.zeros(nm, np.complex128)
-    for i in range(nm):
-        wd = om[i] * math.sqrt(1.0 - xi[i] * xi[i])
-        la = complex(-xi[i] * om[i], wd)
-        e = np.exp(la * dt)
-        i0 = e / la - (e - 1.0) / (la * la * dt)
-        i1 = (e - 1.0) / (la * la * dt) - 1.0 / la
-        c = 1.0 / (1j * Mm[i] * wd)
-        lam[i] = la
-        E[i] = e
-        c0[i] = c * i0
-        c1[i] = c * i1
     ring = np.zeros((max(nwin, 1), nst))
     maxw = np.zeros(nst)
     maxa = np.zeros(nst)
@@ -391,6 +381,9 @@ def test_block_statistics_equal_the_per_sample_ones_bitwise(nm, nst):
     xi = rng.uniform(0.005, 0.05, nm)
     Mm = rng.uniform(1e4, 1e5, nm)
     phi = np.ascontiguousarray(rng.uniform(-1.0, 1.0, (nst, nm)))
+    # the recurrence's coefficients as the engine makes them (NumPy): the reference checks
+    # the block form of the recurrence and of the statistics, not the coefficients
+    coef = engine.modal_recurrence(om, xi, Mm, DT)
     for ns in (1, 255, 256, 257, 3001):
         q = rng.normal(size=(nm, ns)) * 1e3
         q[:, : ns // 10] = 0.0  # the deck at rest before the first load, as in a crowd
@@ -399,7 +392,7 @@ def test_block_statistics_equal_the_per_sample_ones_bitwise(nm, nst):
                 st, rec = engine.deck_response(q, DT, om, xi, Mm, phi, nwin, series)
                 ST = np.zeros((nst, 7))
                 ref_rec = np.zeros((ns if series else 0, 2 * nst))
-                nring = _per_sample_statistics(q, DT, om, xi, Mm, phi, nwin, ST, ref_rec)
+                nring = _per_sample_statistics(q, coef, om, xi, Mm, phi, nwin, ST, ref_rec)
                 ref = _reference_statistics(ST, nring, nwin)
                 for k, v in ref.items():
                     assert np.array_equal(st[k], v), (ns, nwin, series, k, st[k], v)
