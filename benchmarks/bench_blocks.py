@@ -4,9 +4,9 @@
 
 Writes an instrumented copy of the kernel (``hsi_crowd/kernel/_kernel.py``, or ``--kernel``)
 into a temporary folder: the time-stamp counter (``llvm.readcyclecounter``, ``rdtsc`` on
-x86) is read before and after every call of the named blocks below, in ``run``, ``_steps``
-and ``_screen_events``, and the differences are summed into extra entries of the counter
-array. The copy is compiled with its own Numba cache (the first run takes minutes), then
+x86) is read before and after every call of the named blocks below, in ``run``, ``_steps``,
+``_screen_events`` and ``_repair``, and the differences are summed into extra entries of the
+counter array. The copy is compiled with its own Numba cache (the first run takes minutes), then
 runs crowds of ``--ns`` walkers on the deck (3 modes, dt = 1 ms, RK4, the paper's control,
 2 s; as ``bench_kernel.py speed``) and ``--setra`` Sétra III realizations (the interaction
 run only: the paired force models and the gait lookup are not in the kernel's run).
@@ -16,7 +16,8 @@ reference cycles (printed with the counter's rate measured against ``time.perf_c
 Each read costs some 20-40 cycles and stops reordering across it, so a block of a few
 cycles reads high; the totals are for comparing blocks and versions measured alike, not
 absolute costs. Blocks nested in others (``_repair`` in the screen, ``_walker_steps`` and
-the one-walker steps in ``_steps``) are printed indented under them.
+the one-walker steps in ``_steps``, the calls inside ``_repair``) are printed indented under
+them; the repair's blocks also in cycles per located event.
 """
 
 from __future__ import annotations
@@ -39,7 +40,9 @@ import host_probe  # noqa: E402
 
 KERNEL = os.path.join(os.path.dirname(HERE), "hsi_crowd", "kernel", "_kernel.py")
 
-# (block, call name, parent block or None); every call site of the name is timed
+# (block, call name, parent block or None[, the one function whose call sites it times]);
+# every call site of the name in TIMED_IN is timed (the calls inside _repair as blocks of
+# their own, under "repairs")
 BLOCKS = (
     ("steps", "_steps", None),
     ("one walker's own steps", "_walker_steps", "steps"),
@@ -57,8 +60,17 @@ BLOCKS = (
     ("end-of-step checks", "_end_of_step", "steps"),
     ("partition (slot ranges)", "_slot_ranges", "steps"),
     ("slot split kept", "_keep_split", "steps"),
+    ("the walker's loads as the step took them", "_rk4_loads", "repairs", "_repair"),
+    ("their deck response", "_rk4_modal_load", "repairs", "_repair"),
+    ("the rest of the deck's interpolant", "_deck_coeffs", "repairs", "_repair"),
+    ("substeps (to the event, polish, rest)", "_rk4_az", "repairs", "_repair"),
+    ("residuals at the substeps' ends", "_g_state", "repairs", "_repair"),
+    ("single evaluations (_eval1)", "_eval1", "repairs", "_repair"),
+    ("deck accelerations under the walker", "_accel_here", "repairs", "_repair"),
+    ("the switch", "_switch", "repairs", "_repair"),
+    ("the screen of the rest of the step", "_screen_walker", "repairs", "_repair"),
 )
-TIMED_IN = ("run", "_steps", "_screen_events")
+TIMED_IN = ("run", "_steps", "_screen_events", "_repair")
 
 INTRINSIC = '''
 
@@ -103,8 +115,9 @@ def instrument(src: str) -> tuple[str, int]:
     out = []
     func = None
     sites = 0
-    index = {name: k for k, (_, name, _) in enumerate(BLOCKS)}
-    pat = re.compile(r"^(\s*)(?:[\w\[\], ]+=\s*)?(" + "|".join(re.escape(n) for _, n, _ in BLOCKS) + r")\(")
+    index = {(b[3] if len(b) > 3 else None, b[1]): k for k, b in enumerate(BLOCKS)}
+    names = sorted({b[1] for b in BLOCKS})
+    pat = re.compile(r"^(\s*)(?:[\w\[\], ]+=\s*)?(" + "|".join(re.escape(n) for n in names) + r")\(")
     i = 0
     while i < len(lines):
         line = lines[i]
@@ -114,8 +127,12 @@ def instrument(src: str) -> tuple[str, int]:
         m = pat.match(line)
         if m and func in TIMED_IN and not line.lstrip().startswith("def "):
             ind, name = m.group(1), m.group(2)
+            k = index.get((func, name), index.get((None, name)))
+            if k is None:
+                out.append(line)
+                i += 1
+                continue
             j = _call_end(lines, i, line.index(name + "(") + len(name))
-            k = index[name]
             out.append(f"{ind}_tb{k} = _tsc()")
             out.extend(lines[i : j + 1])
             # (guarded: the gait search and the footfalls call run with a counter array of NC)
@@ -145,6 +162,7 @@ class Profiled:
     def reset(self):
         self.sums = np.zeros(len(BLOCKS), np.int64)
         self.ped_steps = 0
+        self.events = 0
 
     def run(self, *args):
         C = args[-1]
@@ -154,6 +172,7 @@ class Profiled:
         C[:] = big[: C.size]
         self.sums += big[self._mod.NC + 2 :]
         self.ped_steps += int(big[self._mod.C_PEDSTEPS])
+        self.events += int(big[self._mod.C_EVENTS_LOCATED])
         return out
 
     def __getattr__(self, name):
@@ -192,14 +211,25 @@ def report(label, P, rate):
         f"\n{label}: {P.ped_steps:.4g} pedestrian-steps, {ped / (P.sums[0] / rate) / 1e6:.2f}e6 per s "
         "in _steps (instrumented); reference cycles per pedestrian-step:"
     )
-    depth = {}
-    for k, (name, _, parent) in enumerate(BLOCKS):
-        depth[name] = 0 if parent is None else depth[parent] + 1
-        if P.sums[k] == 0:
-            continue
-        print(f"  {'  ' * depth[name]}{name:32s} {per[k]:8.1f}")
-    top = [k for k, (_, _, parent) in enumerate(BLOCKS) if parent == "steps"]
-    print(f"    {'(the loop between the blocks)':32s} {per[0] - sum(per[k] for k in top):8.1f}")
+    ev = max(P.events, 1)
+    print(
+        f"  ({P.events} events located, {P.events / ped:.4f} per pedestrian-step; the repairs' blocks "
+        "also in cycles per event)"
+    )
+
+    def tree(parent, depth):
+        # each block, then its children (depth-first, in the order of BLOCKS)
+        for k, (name, _, up, *_) in enumerate(BLOCKS):
+            if up != parent:
+                continue
+            if P.sums[k]:
+                per_event = f"   {P.sums[k] / ev:9.0f} per event" if depth >= 2 else ""
+                print(f"  {'  ' * depth}{name:40s} {per[k]:8.1f}{per_event}")
+            tree(name, depth + 1)
+
+    tree(None, 0)
+    top = [k for k, (_, _, parent, *_) in enumerate(BLOCKS) if parent == "steps"]
+    print(f"    {'(the loop between the blocks)':40s} {per[0] - sum(per[k] for k in top):8.1f}")
 
 
 def main(argv=None):

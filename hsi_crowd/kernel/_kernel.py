@@ -741,10 +741,11 @@ def _deck_coeffs(DK, Y0, V0, A0, Y1, V1, A1, h, nm):
         DK[DK_HERMITE + 5, i] = 6.0 * p - 3.0 * v + 0.5 * ac
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
-def _deck_at(DK, th, h, nm, rY, rV, rA):
+@njit(cache=True, nogil=True, inline="always")
+def _deck_at_body(DK, th, h, nm, rY, rV, rA):
     """The deck's interpolant at step fraction th: modal displacements, velocities and
-    (rA >= 0) accelerations into rows rY, rV, rA of DK."""
+    (rA >= 0) accelerations into rows rY, rV, rA of DK (inlined in _rk4_az; :func:`_deck_at`
+    elsewhere)."""
     for i in range(nm):
         c1 = DK[DK_HERMITE + 1, i]
         c2 = DK[DK_HERMITE + 2, i]
@@ -758,10 +759,18 @@ def _deck_at(DK, th, h, nm, rY, rV, rA):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
-def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
+def _deck_at(DK, th, h, nm, rY, rV, rA):
+    """:func:`_deck_at_body` as a function of its own (with FMA contraction)."""
+    _deck_at_body(DK, th, h, nm, rY, rV, rA)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _eval1_body(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
     """Derivatives and leg outputs of walker (slot) a at a state, the deck's modal
     displacements and velocities in rows rY, rV of DK: (u'', z'', P_lead, P_trail,
-    L_lead, L_trail, spring energy, control force)."""
+    L_lead, L_trail, spring energy, control force). Inlined in the repair's RK4 substeps
+    (_rk4_az, _rk4_loads: a call passes four arrays, about forty words); :func:`_eval1`
+    elsewhere."""
     wl = 0.0
     wdl = 0.0
     wt = 0.0
@@ -784,6 +793,12 @@ def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
+def _eval1(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont):
+    """:func:`_eval1_body` as a function of its own (with FMA contraction), for the repair."""
+    return _eval1_body(a, u, z, ud, zd, WS, PL, PT, DK, rY, rV, nm, cont)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
 def _rk4_loads(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
     """The RK4 stages 2-4 of a step of length hs of walker a alone, from (u, z, u', z')
     with first stage (ku, kz), the deck at the second/third and fourth stages read from
@@ -794,21 +809,21 @@ def _rk4_loads(a, u, z, ud, zd, ku, kz, hs, WS, PL, PT, DK, nm, cont, PF):
     z2 = z + c * zd
     ud2 = ud + c * ku
     zd2 = zd + c * kz
-    k2u, k2z, pl, pt, L, Lt, espr, fcv = _eval1(a, u2, z2, ud2, zd2, WS, PL, PT, DK, DK_S2Y, DK_S2V, nm, cont)
+    k2u, k2z, pl, pt, L, Lt, espr, fcv = _eval1_body(a, u2, z2, ud2, zd2, WS, PL, PT, DK, DK_S2Y, DK_S2V, nm, cont)
     PF[PF_LEAD, 1] = pl
     PF[PF_TRAIL, 1] = pt
     u3 = u + c * ud2
     z3 = z + c * zd2
     ud3 = ud + c * k2u
     zd3 = zd + c * k2z
-    k3u, k3z, pl, pt, L, Lt, espr, fcv = _eval1(a, u3, z3, ud3, zd3, WS, PL, PT, DK, DK_S3Y, DK_S3V, nm, cont)
+    k3u, k3z, pl, pt, L, Lt, espr, fcv = _eval1_body(a, u3, z3, ud3, zd3, WS, PL, PT, DK, DK_S3Y, DK_S3V, nm, cont)
     PF[PF_LEAD, 2] = pl
     PF[PF_TRAIL, 2] = pt
     u4 = u + hs * ud3
     z4 = z + hs * zd3
     ud4 = ud + hs * k3u
     zd4 = zd + hs * k3z
-    k4u, k4z, pl, pt, L, Lt, espr, fcv = _eval1(a, u4, z4, ud4, zd4, WS, PL, PT, DK, DK_S4Y, DK_S4V, nm, cont)
+    k4u, k4z, pl, pt, L, Lt, espr, fcv = _eval1_body(a, u4, z4, ud4, zd4, WS, PL, PT, DK, DK_S4Y, DK_S4V, nm, cont)
     PF[PF_LEAD, 3] = pl
     PF[PF_TRAIL, 3] = pt
 
@@ -908,7 +923,7 @@ def _copy_rows(DK, src_y, src_v, dst_y, dst_v, nm):
         DK[dst_v, i] = DK[src_v, i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_CROWD)
+@njit(cache=True, nogil=True, inline="always")
 def _resp_stage(DK, a, PL, PT, pl, pt, first, cn, ro_y, ro_v, rd_y, rd_v, om, xi, Mm, nm):
     """One of the first three RK4 stages of walker a's deck response: its derivative at
     the stage state (rows DK_ZTY, DK_ZTV at the first stage, DK_ZSY, DK_ZSV after), under a's
@@ -944,26 +959,26 @@ def _rk4_az(a, u, z, ud, zd, ku, kz, pl, pt, th0, hs, h, WS, PL, PT, DK, nm, con
     walker's derivatives and leg loads at the start. Returns the walker's end state;
     the deck it stands on at the end is left in rows DK_S4Y, DK_S4V."""
     c = 0.5 * hs
-    _deck_at(DK, th0 + 0.5 * hs / h, h, nm, DK_O2Y, DK_O2V, -1)
-    _deck_at(DK, th0 + hs / h, h, nm, DK_O4Y, DK_O4V, -1)
+    _deck_at_body(DK, th0 + 0.5 * hs / h, h, nm, DK_O2Y, DK_O2V, -1)
+    _deck_at_body(DK, th0 + hs / h, h, nm, DK_O4Y, DK_O4V, -1)
     _resp_stage(DK, a, PL, PT, pl, pt, True, c, DK_O2Y, DK_O2V, DK_S2Y, DK_S2V, om, xi, Mm, nm)
     u2 = u + c * ud
     z2 = z + c * zd
     ud2 = ud + c * ku
     zd2 = zd + c * kz
-    k2u, k2z, pl2, pt2, L, Lt, espr, fcv = _eval1(a, u2, z2, ud2, zd2, WS, PL, PT, DK, DK_S2Y, DK_S2V, nm, cont)
+    k2u, k2z, pl2, pt2, L, Lt, espr, fcv = _eval1_body(a, u2, z2, ud2, zd2, WS, PL, PT, DK, DK_S2Y, DK_S2V, nm, cont)
     _resp_stage(DK, a, PL, PT, pl2, pt2, False, c, DK_O2Y, DK_O2V, DK_S2Y, DK_S2V, om, xi, Mm, nm)
     u3 = u + c * ud2
     z3 = z + c * zd2
     ud3 = ud + c * k2u
     zd3 = zd + c * k2z
-    k3u, k3z, pl3, pt3, L, Lt, espr, fcv = _eval1(a, u3, z3, ud3, zd3, WS, PL, PT, DK, DK_S2Y, DK_S2V, nm, cont)
+    k3u, k3z, pl3, pt3, L, Lt, espr, fcv = _eval1_body(a, u3, z3, ud3, zd3, WS, PL, PT, DK, DK_S2Y, DK_S2V, nm, cont)
     _resp_stage(DK, a, PL, PT, pl3, pt3, False, hs, DK_O4Y, DK_O4V, DK_S4Y, DK_S4V, om, xi, Mm, nm)
     u4 = u + hs * ud3
     z4 = z + hs * zd3
     ud4 = ud + hs * k3u
     zd4 = zd + hs * k3z
-    k4u, k4z, pl4, pt4, L, Lt, espr, fcv = _eval1(a, u4, z4, ud4, zd4, WS, PL, PT, DK, DK_S4Y, DK_S4V, nm, cont)
+    k4u, k4z, pl4, pt4, L, Lt, espr, fcv = _eval1_body(a, u4, z4, ud4, zd4, WS, PL, PT, DK, DK_S4Y, DK_S4V, nm, cont)
     w = hs / 6.0
     for i in range(nm):
         ys = DK[DK_ZSY, i]
