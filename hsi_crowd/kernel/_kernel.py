@@ -28,7 +28,8 @@ checked for a change of sign from > 0 to <= 0 (touch-down only while the COM is
 descending). Where it changed, the instant is estimated on the quintic Hermite
 interpolant of the interval (positions, velocities and accelerations of the walker
 and of the modes at both ends; the accelerations at the end are the next step's
-first stage), by Illinois regula falsi on the interpolant (to |g| < 1e-13 m). The
+first stage), by Newton's method on the interpolant's exact slope, started from the
+secant of the ends and kept in the bracket (to |g| < 1e-13 m). The
 whole system is then
 integrated from the start to that instant (one substep; if the event function
 there is further than 1e-11 m from zero, the instant is corrected by Newton steps
@@ -214,7 +215,7 @@ WS_CARRIED = (WS_U, WS_Z, WS_UD, WS_ZD, WS_K1U, WS_K1Z, WS_LL, WS_M, WS_IM, WS_K
  DK_Q,  # modal loads of the evaluation
  DK_YE, DK_VE, DK_AE,  # end of a whole interval, kept while a substep goes to an event
  DK_NMA, DK_NMS,  # Newmark: accelerations at the end, iterated; 1 + h xi om + h^2 om^2 / 4
- DK_YTH,  # scratch: the interpolant's displacements in the event search
+ DK_SPARE,  # unused (was the event search's scratch; kept so that the rows below keep their numbers)
  DK_SCRATCH,  # scratch: mode shapes at a point
  DK_PHIHI,  # largest value of each mode's shape over the deck (bounds of the event screen)
  ) = range(15)
@@ -523,32 +524,126 @@ _ROOT_TOL = 1e-13
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, g_start, g_end):
-    """Event instant (fraction of the step) on the interpolant, Illinois regula falsi.
+def _qh_d(th, h, p0, v0, a0, p1, v1, a1):
+    """:func:`_qh` (the same operations, bitwise the same value) and its derivative in th."""
+    t2 = th * th
+    t3 = t2 * th
+    t4 = t3 * th
+    t5 = t4 * th
+    h0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
+    h1 = th - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
+    h2 = 0.5 * t2 - 1.5 * t3 + 1.5 * t4 - 0.5 * t5
+    h3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
+    h4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
+    h5 = 0.5 * t3 - t4 + 0.5 * t5
+    hh = h * h
+    p = h0 * p0 + h1 * h * v0 + h2 * hh * a0 + h3 * p1 + h4 * h * v1 + h5 * hh * a1
+    d3 = 30.0 * t2 - 60.0 * t3 + 30.0 * t4  # dh3/dth = -dh0/dth
+    d1 = 1.0 - 18.0 * t2 + 32.0 * t3 - 15.0 * t4
+    d2 = th - 4.5 * t2 + 6.0 * t3 - 2.5 * t4
+    d4 = -12.0 * t2 + 28.0 * t3 - 15.0 * t4
+    d5 = 1.5 * t2 - 4.0 * t3 + 2.5 * t4
+    return p, d3 * (p1 - p0) + d1 * h * v0 + d2 * hh * a0 + d4 * h * v1 + d5 * hh * a1
 
-    The event function is evaluated on the quintic Hermite interpolant of the step
-    (the walker's u, z from wk, the modes from the six arrays). g_start > 0 and
-    g_end <= 0 are its values at the ends when the screen has computed them (else 0 and
-    1): they are not evaluated again. Returns (theta, slope dg/dtheta there); theta = -1
-    if the interpolant shows no crossing from > 0 to <= 0 over the step.
+
+@njit(cache=True, nogil=True, inline="always")
+def _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a):
+    """The event function of one walker on the step's quintic Hermite interpolant at the
+    fraction th of the step (the walker's u, z from wk, the modes from the six arrays), and
+    its exact derivative dg/dth there.
+
+    The value is bitwise :func:`_g_of` of the interpolated state (the same operations as
+    :func:`_qh`, :func:`_w_at` and :func:`_modal_sum`); the modes' values are made and used
+    in one loop, not stored. On the deck the shapes' slopes are those of the sines (the
+    Chebyshev recurrence of the cosines beside that of the sines) or of the table's linear
+    pieces; off the deck w = 0."""
+    u, ut = _qh_d(th, h, wk[WK_U0], wk[WK_UD0], wk[WK_UDD0], wk[WK_U1], wk[WK_UD1], wk[WK_UDD1])
+    if ev == EV_VLO:
+        return wk[WK_XF] - u, -ut
+    z, zt = _qh_d(th, h, wk[WK_Z0], wk[WK_ZD0], wk[WK_ZDD0], wk[WK_Z1], wk[WK_ZD1], wk[WK_ZDD1])
+    l0 = wk[WK_L0]
+    if ev == EV_TO:
+        wf = 0.0
+        wft = 0.0
+        for i in range(nm):
+            y, yt = _qh_d(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
+            wf += PT[i, a] * y
+            wft += PT[i, a] * yt
+        rx = u - wk[WK_XF]
+        rz = z - wf
+        L = math.sqrt(rx * rx + rz * rz)
+        return l0 - L, -(rx * ut + rz * (zt - wft)) / L
+    # EV_TD: the swing-leg tip over the deck at x = u + l0 cos(theta0)
+    x = u + l0 * wk[WK_COS]
+    n = nm if (x >= 0.0 and x <= span) else 0
+    sine = kind == SHAPE_SINE
+    s1 = 0.0
+    c2 = 0.0
+    kx = 0.0  # d(argument)/dx: pi / span (sines) or nodes per metre (table)
+    i0 = 0
+    fr = 0.0
+    if n > 0:
+        if sine:
+            kx = math.pi / span
+            ang = math.pi * x / span
+            s1 = math.sin(ang)
+            c2 = 2.0 * math.cos(ang)
+        else:
+            ng = tab.shape[1]
+            kx = (ng - 1) / span
+            pos = x / span * (ng - 1)
+            i0 = min(int(pos), ng - 2)
+            fr = pos - i0
+    w = 0.0
+    wt = 0.0
+    sm = 0.0
+    sc = s1
+    cm = 1.0  # cos(0 ang), cos(1 ang): the cosines' recurrence
+    cc = 0.5 * c2
+    for i in range(n):
+        y, yt = _qh_d(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
+        if not sine:
+            phi = tab[i, i0] * (1.0 - fr) + tab[i, i0 + 1] * fr
+            dphi = (tab[i, i0 + 1] - tab[i, i0]) * kx
+        elif i == 0:
+            phi = s1
+            dphi = kx * cc
+        else:
+            phi = c2 * sc - sm
+            sm = sc
+            sc = phi
+            cn = c2 * cc - cm
+            cm = cc
+            cc = cn
+            dphi = (i + 1) * kx * cc
+        w += phi * y
+        wt += dphi * ut * y + phi * yt
+    return z - l0 * wk[WK_SIN] - w, zt - wt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a, g_start, g_end):
+    """Event instant (fraction of the step) on the interpolant, by Newton's method on the
+    interpolant's exact slope (:func:`_g_interp`), from the secant of the step's ends and
+    kept inside the bracket of the sign change (a bisection where a Newton step leaves it).
+
+    g_start > 0 and g_end <= 0 are the event function's values at the ends when the screen
+    has computed them (else 0 and 1): they are not evaluated again. Returns (theta, slope
+    dg/dtheta there); theta = -1 if the interpolant shows no crossing from > 0 to <= 0 over
+    the step. (Newton from the secant: over a step the event function is nearly linear, so
+    the secant's error is already small and each Newton step squares it. On model event
+    functions of a step, benchmarks/bench_locate.py counts about 3 evaluations with their
+    slopes per location, where the Illinois regula falsi used before took about 4 and two
+    more for a finite-difference slope.)
     """
-    # (one evaluation site; stage 0: g(0), 1: g(1), 2: the iteration, 3 and 4: g at
-    # tc +- d for the slope, 5: done)
+    # (one evaluation site; stage 0: g(0), 1: g(1), 2: the iteration)
     ta = 0.0
     tb = 1.0
     ga = 0.0
     gb = 0.0
-    side = 0
-    tc = 1.0
-    d = 1e-6
-    t1 = 1.0
-    t0 = 0.0
-    g1 = 0.0
     th = 0.0
-    it = 0  # iterations of the regula falsi (at most 100)
-    res = -1.0
-    slope = 0.0
     stage = 0
+    it = 0  # Newton steps (at most 100)
     if g_start > 0.0:
         # the event function at the ends, known to the screen (bitwise what the
         # interpolant gives there: the quintic Hermite basis is exactly 1 and 0 at the ends)
@@ -558,17 +653,9 @@ def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, 
         if g_end <= 0.0:
             gb = g_end
             stage = 2
-            tc = _false_position(ta, tb, ga, gb)
-            th = tc
-    while stage < 5:
-        u = _qh(th, h, wk[WK_U0], wk[WK_UD0], wk[WK_UDD0], wk[WK_U1], wk[WK_UD1], wk[WK_UDD1])
-        z = _qh(th, h, wk[WK_Z0], wk[WK_ZD0], wk[WK_ZDD0], wk[WK_Z1], wk[WK_ZD1], wk[WK_ZDD1])
-        for i in range(nm):
-            yth[i] = _qh(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
-        # (_g_state's body: calling it would cost reference counting in every iteration)
-        g = _g_of(ev, u, z, wk[WK_L0], wk[WK_SIN], wk[WK_XF],
-                  _w_at(u + wk[WK_L0] * wk[WK_COS], yth, nm if ev == EV_TD else 0, kind, tab, span),
-                  _modal_sum(PT, a, yth, nm if ev == EV_TO else 0))
+            th = _false_position(ta, tb, ga, gb)
+    while True:
+        g, gp = _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a)
         if stage == 0:
             ga = g
             th = 1.0
@@ -577,48 +664,28 @@ def _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, 
         if stage == 1:
             gb = g
             if not (ga > 0.0 and gb <= 0.0):
-                break
+                return -1.0, 0.0
             stage = 2
-        elif stage == 2:
-            converged = abs(g) < _ROOT_TOL or (tb - ta) < 1e-15
-            if not converged:
-                if g > 0.0:
-                    ta = tc
-                    ga = g
-                    if side == -1:
-                        gb *= 0.5
-                    side = -1
-                else:
-                    tb = tc
-                    gb = g
-                    if side == 1:
-                        ga *= 0.5
-                    side = 1
-                it += 1
-            if converged or it == 100:
-                t1 = min(tc + d, 1.0)
-                t0 = max(tc - d, 0.0)
-                th = t1
-                stage = 3
-                continue
-        elif stage == 3:
-            g1 = g
-            th = t0
-            stage = 4
+            th = _false_position(ta, tb, ga, gb)
             continue
+        if abs(g) < _ROOT_TOL or (tb - ta) < 1e-15 or it == 100:
+            return th, gp
+        if g > 0.0:
+            ta = th
+            ga = g
         else:
-            res = tc
-            slope = (g1 - g) / (t1 - t0)
-            stage = 5
-            continue
-        tc = _false_position(ta, tb, ga, gb)
-        th = tc
-    return res, slope
+            tb = th
+            gb = g
+        it += 1
+        tn = th - g / gp
+        if not (tn > ta and tn < tb):
+            tn = 0.5 * (ta + tb)
+        th = tn
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _false_position(ta, tb, ga, gb):
-    """The next iterate of :func:`_locate`'s regula falsi on [ta, tb] (g(ta) = ga > 0,
+    """The secant (regula falsi) point on [ta, tb] (g(ta) = ga > 0,
     g(tb) = gb <= 0), the bisection where the secant leaves the open interval."""
     tc = tb - gb * (tb - ta) / (gb - ga)
     if not (tc > ta and tc < tb):
@@ -1005,7 +1072,7 @@ def _accel_here(DK, th, h, a, PL, PT, pl, pt, rzy, rzv, rA, om, xi, Mm, nm):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _repair(a, event, t, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, walkers, EVLOG, C, deck, nm, kind,
-            span, ends, yth, scratch):
+            span, ends, scratch):
     """Re-integrate walker (slot) a through its events of the step [t, t + h].
 
     The whole system took the step with a's contact as at its start; a's event
@@ -1032,7 +1099,7 @@ def _repair(a, event, t, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, walker
                               _unowned(ends[4]), _unowned(ends[5]))
     WS, PL, PT, DK, PF, wk, act = (_unowned(WS), _unowned(PL), _unowned(PT), _unowned(DK), _unowned(PF),
                                    _unowned(wk), _unowned(act))
-    EVLOG, C, yth, scratch = _unowned(EVLOG), _unowned(C), _unowned(yth), _unowned(scratch)
+    EVLOG, C, scratch = _unowned(EVLOG), _unowned(C), _unowned(scratch)
     diag = C.shape[0] > NC
     l0 = WS[WS_L0, a]
     sn = WS[WS_SIN, a]
@@ -1135,7 +1202,7 @@ def _repair(a, event, t, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, walker
         ev2, th2, gp2 = _screen_walker(a, gait_mode, True, hr, WS, PD, act, (u, z, ud, zd, ku, kz),
                                        (ue, ze, ude, zde, kue, kze, Lte),
                                        (DK[DK_S1Y], DK[DK_S1V], DK[DK_TA], DK[DK_S4Y], DK[DK_S4V], DK[DK_EA]),
-                                       np.inf, np.inf, yth, wk, nm, kind, tab, span, PT)
+                                       np.inf, np.inf, wk, nm, kind, tab, span, PT)
         if ev2 < 0:
             _copy_rows(DK, DK_ZEY, DK_ZEV, DK_ZTY, DK_ZTV, nm)
             break
@@ -1286,8 +1353,8 @@ def _newton_polish(th, g, gp, npol):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0, bnd1, yth, wk, nm, kind, tab,
-                   span, PT):
+def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0, bnd1, wk, nm, kind, tab, span,
+                   PT):
     """The event screen of walker (slot) a over an interval of length h: its event function
     (swing-tip gap in single support, or its mid-stance in gait mode; the trailing leg's
     length in double support) crosses from > 0 to <= 0 between the interval's states:
@@ -1357,7 +1424,7 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
     wk[WK_SIN] = sn
     wk[WK_COS] = cs
     wk[WK_XF] = xf
-    th, gp = _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, yth, nm, kind, tab, span, PT, a, g_start, g_end)
+    th, gp = _locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a, g_start, g_end)
     if th < 0.0:
         # the interpolant does not resolve the sign change (|g| at the rounding level
         # at an end): take the end of the interval
@@ -2441,7 +2508,6 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
     Y1 = DV[DK_Y1]
     V1 = DV[DK_V1]
     DA = DV[DK_DA]
-    yth = DV[DK_YTH]
     scratch = DV[DK_SCRATCH]
     bnd1 = _deck_top(Y1, DV[DK_PHIHI], DK[DK_PHILO], nm)
     bnd0 = _deck_top(Yb, DV[DK_PHIHI], DK[DK_PHILO], nm)
@@ -2480,7 +2546,7 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
                                      WS[WS_K1Z, a]),
                                     (WS[WS_U1, a], WS[WS_Z1, a], WS[WS_UD1, a], WS[WS_ZD1, a], WS[WS_DUDD, a],
                                      WS[WS_DZDD, a], WS[WS_LT, a]),
-                                    (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, yth, wk, nm, kind, tab, span, PT)
+                                    (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, wk, nm, kind, tab, span, PT)
         if ev < 0:
             continue
         if rep:
@@ -2492,7 +2558,7 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
                     DK[DK_CA, i] = 0.0
             nrep += 1
             th_stop = _repair(a, (ev, th, gp), tt, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, (PD, PI),
-                              EVLOG, C, deck, nm, kind, span, (Yb, Vb, A0, Y1, V1, DA), yth, scratch)
+                              EVLOG, C, deck, nm, kind, span, (Yb, Vb, A0, Y1, V1, DA), scratch)
             if th_stop >= 0.0:
                 break
             continue
@@ -2663,7 +2729,6 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
     Y1 = DV[DK_Y1]
     V1 = DV[DK_V1]
     DA = DV[DK_DA]
-    yth = DV[DK_YTH]
     phihi = DV[DK_PHIHI]
     philo = DK[DK_PHILO]
     t_arrive = PD[P_T_ARRIVE, nxt] if nxt < N else np.inf
@@ -2692,8 +2757,8 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
             bnd1 = np.inf
             bnd0 = np.inf
         ev, th, gp = _screen_walker(0, gait_mode, False, dt, WS, PD, act, (su, sz, sud, szd, k1u, WS[WS_K1Z, 0]),
-                                    (u1, z1, ud1, zd1, dudd, dzdd, Lt), (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, yth,
-                                    wk, nm, kind, tab, span, PT)
+                                    (u1, z1, ud1, zd1, dudd, dzdd, Lt), (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, wk,
+                                    nm, kind, tab, span, PT)
         if ev >= 0:
             break
         # the grid point: the walker's part of _grid_point with the force and first stage made
@@ -2735,16 +2800,12 @@ def _walker_steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C,
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM_WALKER)
 def _steps(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C, work, n):
-    """Grid steps of run() with a fixed set of n walkers on the deck.
-
-    opts: (dt, n_steps_max, integrator, control law, record every, recorded walker,
-    gait mode, repair from); deck: (omega, xi, modal masses, shape table); walkers: (PD,
-    PI); stats: (shapes at the stations, ST, ring); rec: the records; work: (WS, DK, PL,
-    PT, act, pos, wk, wkb, PF, IS, the stations' ring tops). Returns (to run) when an
-    arrival is due, when walkers are to leave (marked in row WS_REMOVE of WS), on a stop request or at the last step.
-    The number of walkers is constant here, so the runtime alias checks that guard the
-    vectorised loops over the walkers are computed once per call, not in every step.
-    """
+    """Grid steps of run() with a fixed set of n walkers on the deck (so the runtime alias checks of the
+    vectorised loops over the walkers are made once per call). opts: (dt, n_steps_max, integrator, control law,
+    record every, recorded walker, gait mode, repair from); deck: (omega, xi, modal masses, shape table); walkers:
+    (PD, PI); stats: (shapes at the stations, ST, ring); rec: the records; work: (WS, DK, PL, PT, act, pos, wk,
+    wkb, PF, IS, the stations' ring tops). Returns (to run) at an arrival, when walkers leave (row WS_REMOVE of
+    WS), on a stop request or at the last step."""
     dt, n_steps_max, integ, ctrl, rec_every, rec_ped, gait_mode, n_repair = opts
     # every array through an unowned copy (no reference counting in the loop, see _unowned)
     PD, PI = _unowned(walkers[0]), _unowned(walkers[1])

@@ -63,6 +63,8 @@ __all__ = [
     "deck_response",
     "modal_recurrence",
     "station_statistics",
+    "event_on_step",
+    "locate_event_on_step",
 ]
 
 G = K.G  # [m/s^2] the gravitational acceleration compiled into the kernel
@@ -674,6 +676,70 @@ def modal_recurrence(om, xi, Mm, dt):
     i1 = (e - 1.0) / (la * la * dt) - 1.0 / la
     c = 1.0 / (1j * Mm * wd)
     return np.ascontiguousarray(np.stack([e, c * i0, c * i1, la]))
+
+
+# ---- the event search on a step's interpolant -------------------------------------
+def _event_args(event, h, u_ends, z_ends, leg_length, theta0, foot_x, deck_ends, bridge, span, foot_shapes):
+    kind = EventKind(event)
+    if kind not in (EventKind.TOUCH_DOWN, EventKind.TOE_OFF, EventKind.MID_STANCE):
+        raise ValueError(f"event {kind!r}: the kernel locates touch-downs, toe-offs and mid-stances")
+    u = np.asarray(u_ends, float).reshape(2, 3)
+    z = np.asarray(z_ends, float).reshape(2, 3)
+    wk = np.zeros(K.NWK)
+    wk[[K.WK_U0, K.WK_UD0, K.WK_UDD0, K.WK_U1, K.WK_UD1, K.WK_UDD1]] = u.ravel()
+    wk[[K.WK_Z0, K.WK_ZD0, K.WK_ZDD0, K.WK_Z1, K.WK_ZD1, K.WK_ZDD1]] = z.ravel()
+    wk[K.WK_L0] = leg_length
+    wk[K.WK_SIN] = math.sin(theta0)
+    wk[K.WK_COS] = math.cos(theta0)
+    wk[K.WK_XF] = foot_x
+    om, _, _, shape, tab, sp = deck_arrays(bridge, math.inf if span is None else span)
+    ends = np.zeros((6, om.size)) if bridge is None else np.asarray(deck_ends, float).reshape(6, om.size)
+    pt = np.zeros((om.size, 1)) if foot_shapes is None else np.asarray(foot_shapes, float).reshape(om.size, 1)
+    return int(kind), float(h), wk, tuple(np.ascontiguousarray(e) for e in ends), om.size, shape, tab, sp, pt
+
+
+def event_on_step(
+    theta,
+    event,
+    h,
+    u_ends,
+    z_ends,
+    leg_length,
+    theta0,
+    foot_x=0.0,
+    deck_ends=None,
+    bridge=None,
+    span=None,
+    foot_shapes=None,
+):
+    """The kernel's event function g [m] of one walker on the quintic Hermite interpolant
+    of a step of h [s] at the fraction ``theta`` of the step, and its slope dg/dtheta [m].
+
+    ``u_ends``, ``z_ends``: (value, first, second time derivative) at the step's start and
+    end, shape (2, 3) [m, m/s, m/s^2]; ``deck_ends``: the modes' (Y, V, A) at the start and
+    end, shape (6, n_modes); ``foot_x``: the trailing foot (toe-off) or the stance foot
+    (mid-stance) [m]; ``foot_shapes``: the modes' shapes at the trailing foot (toe-off);
+    ``bridge`` None is rigid ground (of length ``span`` [m], default unbounded).
+    The event is EventKind.TOUCH_DOWN (swing-leg tip over the deck), TOE_OFF (l0 minus the
+    trailing leg's length) or MID_STANCE (the stance foot minus u); g crosses from > 0 to
+    <= 0 at the event. This is the function the kernel's event search iterates on."""
+    args = _event_args(event, h, u_ends, z_ends, leg_length, theta0, foot_x, deck_ends, bridge, span, foot_shapes)
+    ev, h, wk, (Y0, V0, A0, Y1, V1, A1), nm, shape, tab, sp, pt = args
+    g, gp = K._g_interp(ev, float(theta), h, wk, Y0, V0, A0, Y1, V1, A1, nm, shape, tab, sp, pt, 0)
+    return float(g), float(gp)
+
+
+def locate_event_on_step(
+    event, h, u_ends, z_ends, leg_length, theta0, foot_x=0.0, deck_ends=None, bridge=None, span=None, foot_shapes=None
+):
+    """The kernel's event search over one step (arguments as :func:`event_on_step`):
+    (theta, slope), the fraction of the step at which g crosses from > 0 to <= 0 on the
+    interpolant (|g| < 1e-13 m there) and dg/dtheta [m] there; theta = -1 when the
+    interpolant shows no such crossing over the step."""
+    args = _event_args(event, h, u_ends, z_ends, leg_length, theta0, foot_x, deck_ends, bridge, span, foot_shapes)
+    ev, h, wk, (Y0, V0, A0, Y1, V1, A1), nm, shape, tab, sp, pt = args
+    th, gp = K._locate(ev, h, wk, Y0, V0, A0, Y1, V1, A1, nm, shape, tab, sp, pt, 0, 0.0, 1.0)
+    return float(th), float(gp)
 
 
 def deck_response(q, dt, om, xi, Mm, phi_st, nwin, time_series=False):
