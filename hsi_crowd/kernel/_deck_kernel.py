@@ -221,6 +221,19 @@ def harmonic_loads(q, dt, P, alphas, phases, kind, tab, span):
 _SBLK = 256  # samples of a block of modal_statistics: the modes first, then the stations
 
 
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=set())
+def _mode_step(er, ei, wr, wi, pr, pi, q0, rr, ri, q1):
+    """One sample of a mode's exact recurrence, w <- E w + p q0 + r q1 (E, p, r, w complex,
+    the loads q0, q1 real), in real arithmetic, compiled strictly (fastmath set explicitly
+    empty, so that no caller's flags are inherited, and LLVM inlines it with its own flags):
+    every product and sum rounded on its own, the same numbers in any process. (Numba's
+    complex product is a helper compiled once per process with the fast-math flags of its
+    first user, so written as ``E * w + p * q0`` the last bits depended on what the process
+    had compiled before: a lateral kernel's strict complex arithmetic compiled first gave
+    other numbers than a fresh process.)"""
+    return (er * wr - ei * wi) + pr * q0 + rr * q1, (er * wi + ei * wr) + pi * q0 + ri * q1
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
 def modal_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
     """Integrate the modes under the loads q (n_modes, n_samples) from rest, and the
@@ -248,15 +261,17 @@ def modal_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
     nm = q.shape[0]
     ns = q.shape[1]
     nst = phi_st.shape[0]
-    # (the recurrence's coefficients come from NumPy: Numba compiles complex division and
-    # exp once per process, with the fast-math flags of whichever function needed them
-    # first, so that computed here their last bits depended on what the process had
-    # compiled before; seen as a cached copy that disagreed with a fresh one)
-    E = coef[0]
-    c0 = coef[1]
-    c1 = coef[2]
+    # (no complex arithmetic here: Numba compiles complex products, divisions and exp once
+    # per process, with the fast-math flags of whichever function needed them first, so
+    # their last bits depended on what the process had compiled before, seen as cached
+    # copies that disagreed with fresh ones. The coefficients come from NumPy, the
+    # recurrence is written out in real arithmetic by _mode_step.)
+    Er, Ei = coef[0].real.copy(), coef[0].imag.copy()
+    c0r, c0i = coef[1].real.copy(), coef[1].imag.copy()
+    c1r, c1i = coef[2].real.copy(), coef[2].imag.copy()
     lam = coef[3]
-    w = np.zeros(nm, np.complex128)
+    wre = np.zeros(nm)
+    wim = np.zeros(nm)
     kv = np.empty(nm)
     ky = np.empty(nm)
     for i in range(nm):
@@ -287,32 +302,33 @@ def modal_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
             ia = g
             ib = min(g + 1, nm - 1)
             ic = min(g + 2, nm - 1)
-            ea, eb, ec = E[ia], E[ib], E[ic]
-            pa, pb, pc = c0[ia], c0[ib], c0[ic]
-            ra, rb, rc = c1[ia], c1[ib], c1[ic]
+            ear, eai, ebr, ebi, ecr, eci = Er[ia], Ei[ia], Er[ib], Ei[ib], Er[ic], Ei[ic]
+            par, pai, pbr, pbi, pcr, pci = c0r[ia], c0i[ia], c0r[ib], c0i[ib], c0r[ic], c0i[ic]
+            rar, rai, rbr, rbi, rcr, rci = c1r[ia], c1i[ia], c1r[ib], c1i[ib], c1r[ic], c1i[ic]
             qa = q[ia, b0 : b0 + nb]
             qb = q[ib, b0 : b0 + nb]
             qc = q[ic, b0 : b0 + nb]
-            wa, wb, wc = w[ia], w[ib], w[ic]
+            war, wai, wbr, wbi, wcr, wci = wre[ia], wim[ia], wre[ib], wim[ib], wre[ic], wim[ic]
             m0 = 0
             if b0 == 0:  # from rest
-                Y[ia, 0], Y[ib, 0], Y[ic, 0] = wa.real, wb.real, wc.real
-                Z[ia, 0], Z[ib, 0], Z[ic, 0] = wa.imag, wb.imag, wc.imag
+                Y[ia, 0], Y[ib, 0], Y[ic, 0] = war, wbr, wcr
+                Z[ia, 0], Z[ib, 0], Z[ic, 0] = wai, wbi, wci
                 m0 = 1
             elif nb > 0:  # (the block's first sample from the last of the one before)
-                wa = ea * wa + pa * q[ia, b0 - 1] + ra * qa[0]
-                wb = eb * wb + pb * q[ib, b0 - 1] + rb * qb[0]
-                wc = ec * wc + pc * q[ic, b0 - 1] + rc * qc[0]
-                Y[ia, 0], Y[ib, 0], Y[ic, 0] = wa.real, wb.real, wc.real
-                Z[ia, 0], Z[ib, 0], Z[ic, 0] = wa.imag, wb.imag, wc.imag
+                war, wai = _mode_step(ear, eai, war, wai, par, pai, q[ia, b0 - 1], rar, rai, qa[0])
+                wbr, wbi = _mode_step(ebr, ebi, wbr, wbi, pbr, pbi, q[ib, b0 - 1], rbr, rbi, qb[0])
+                wcr, wci = _mode_step(ecr, eci, wcr, wci, pcr, pci, q[ic, b0 - 1], rcr, rci, qc[0])
+                Y[ia, 0], Y[ib, 0], Y[ic, 0] = war, wbr, wcr
+                Z[ia, 0], Z[ib, 0], Z[ic, 0] = wai, wbi, wci
                 m0 = 1
             for m in range(m0, nb):
-                wa = ea * wa + pa * qa[m - 1] + ra * qa[m]
-                wb = eb * wb + pb * qb[m - 1] + rb * qb[m]
-                wc = ec * wc + pc * qc[m - 1] + rc * qc[m]
-                Y[ia, m], Y[ib, m], Y[ic, m] = wa.real, wb.real, wc.real
-                Z[ia, m], Z[ib, m], Z[ic, m] = wa.imag, wb.imag, wc.imag
-            w[ia], w[ib], w[ic] = wa, wb, wc
+                war, wai = _mode_step(ear, eai, war, wai, par, pai, qa[m - 1], rar, rai, qa[m])
+                wbr, wbi = _mode_step(ebr, ebi, wbr, wbi, pbr, pbi, qb[m - 1], rbr, rbi, qb[m])
+                wcr, wci = _mode_step(ecr, eci, wcr, wci, pcr, pci, qc[m - 1], rcr, rci, qc[m])
+                Y[ia, m], Y[ib, m], Y[ic, m] = war, wbr, wcr
+                Z[ia, m], Z[ib, m], Z[ic, m] = wai, wbi, wci
+            wre[ia], wre[ib], wre[ic] = war, wbr, wcr
+            wim[ia], wim[ib], wim[ic] = wai, wbi, wci
         for i in range(nm):
             lr = lam[i].real
             li = lam[i].imag

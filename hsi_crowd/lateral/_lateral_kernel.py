@@ -340,7 +340,7 @@ def coupled_run(
 # ----------------------------------------------------------------------------------
 # Section 3: one walker on a deck moving as x_d = A sin(w t), exactly
 # ----------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=set())
 def harmonic_response(m, Om, T, b, A, w, ph, side0, n_discard, n_steps, xcom_deck):
     """Exact response of one walker to an imposed deck motion ``x_d = A sin(w t + ph)``.
 
@@ -369,6 +369,12 @@ def harmonic_response(m, Om, T, b, A, w, ph, side0, n_discard, n_steps, xcom_dec
     mOm2 = m * Om2
     cT = math.cos(w * T)
     sT = math.sin(w * T)
+    # (the step integrals below in real arithmetic: Numba compiles complex products and
+    # quotients once per process with the fast-math flags of their first user, so in
+    # complex form their last bits depended on what the process had compiled before)
+    pr, pi = E * cT - 1.0, E * sT  # e^{(+Om + i w) T} - 1
+    mr, mi = cT / E - 1.0, sT / E  # e^{(-Om + i w) T} - 1
+    den = Om * Om + w * w  # |+-Om + i w|^2
     for k in range(n_discard + n_steps):
         ta = k * T
         tb = ta + T
@@ -391,14 +397,16 @@ def harmonic_response(m, Om, T, b, A, w, ph, side0, n_discard, n_steps, xcom_dec
         if k < n_discard:
             continue
         # integral of e^{lam tau} e^{i (w (ta + tau) + ph)} over [0, T], lam = +Om and -Om
-        ea = complex(ca, sa)
-        Ip = ea * (complex(E * cT, E * sT) - 1.0) / complex(Om, w)
-        Im_ = ea * (complex(cT / E, sT / E) - 1.0) / complex(-Om, w)
+        # Ip = e^{i pa} (e^{(Om + i w) T} - 1) / (Om + i w), Im = the same with -Om
+        xr, xi = ca * pr - sa * pi, ca * pi + sa * pr
+        ip_re, ip_im = (xr * Om + xi * w) / den, (xi * Om - xr * w) / den
+        xr, xi = ca * mr - sa * mi, ca * mi + sa * mr
+        im_re, im_im = (xi * w - xr * Om) / den, -(xi * Om + xr * w) / den
         s1 = (sb * sb - sa * sa) / (2.0 * w)  # int sin cos
         s2 = 0.5 * T - (math.sin(2.0 * pb) - math.sin(2.0 * pa)) / (4.0 * w)  # int sin^2
         c2 = T - s2  # int cos^2
-        r0 += -mOm2 * A * w * (al * Ip.real + be * Im_.real + (B - A) * s1)
+        r0 += -mOm2 * A * w * (al * ip_re + be * im_re + (B - A) * s1)
         r1 += A * A * w * w * c2
-        r2 += mOm2 * A * w * w * (al * Ip.imag + be * Im_.imag + (B - A) * s2)
+        r2 += mOm2 * A * w * w * (al * ip_im + be * im_im + (B - A) * s2)
         r3 += A * A * w * w * w * w * s2
     return r0, r1, r2, r3

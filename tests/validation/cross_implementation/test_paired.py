@@ -275,6 +275,14 @@ def test_modal_statistics_running_rms_and_short_runs():
         np.testing.assert_allclose(a, A @ phi[0], rtol=0, atol=1e-10 * np.abs(a).max())
 
 
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=set())
+def _mode_step(er, ei, wr, wi, pr, pi, q0, rr, ri, q1):
+    """w <- E w + p q0 + r q1 in real arithmetic, every operation rounded on its own (the
+    deck kernel's strict step; complex arithmetic in jitted code would not do: Numba
+    compiles its product once per process with the flags of its first user)."""
+    return (er * wr - ei * wi) + pr * q0 + rr * q1, (er * wi + ei * wr) + pi * q0 + ri * q1
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _per_sample_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
     """The deck-alone statistics sample by sample, as they were computed before the block
@@ -291,7 +299,8 @@ def _per_sample_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
     c0 = coef[1]
     c1 = coef[2]
     lam = coef[3]
-    w = np.zeros(nm, np.complex128)
+    wr = np.zeros(nm)
+    wi = np.zeros(nm)
     ring = np.zeros((max(nwin, 1), nst))
     maxw = np.zeros(nst)
     maxa = np.zeros(nst)
@@ -306,9 +315,20 @@ def _per_sample_statistics(q, coef, om, xi, Mm, phi_st, nwin, ST, rec):
     for n in range(ns):
         for i in range(nm):
             if n > 0:
-                w[i] = E[i] * w[i] + c0[i] * q[i, n - 1] + c1[i] * q[i, n]
-            y = w[i].real
-            v = (lam[i] * w[i]).real
+                wr[i], wi[i] = _mode_step(
+                    E[i].real,
+                    E[i].imag,
+                    wr[i],
+                    wi[i],
+                    c0[i].real,
+                    c0[i].imag,
+                    q[i, n - 1],
+                    c1[i].real,
+                    c1[i].imag,
+                    q[i, n],
+                )
+            y = wr[i]
+            v = lam[i].real * y - lam[i].imag * wi[i]  # Re(lambda w)
             Y[i] = y
             A[i] = q[i, n] / Mm[i] - 2.0 * xi[i] * om[i] * v - om[i] * om[i] * y
         for s in range(nst):
@@ -504,3 +524,48 @@ def test_crowd_dataset_carries_the_paired_series_and_the_walkers_dlf():
     ok = ds["status"].values != 2
     assert np.all(np.isfinite(ds["dlf1"].values[ok])) and np.all(np.isnan(ds["dlf1"].values[~ok]))
     assert float(ds["mean_dlf1"]) == pytest.approx(np.nanmean(ds["dlf1"].values), rel=1e-12)
+
+
+_HISTORY_CHILD = r"""
+import sys, numpy as np
+from numba import njit
+if sys.argv[1] != "plain":
+    fm = {"strict": set(), "fast": True}[sys.argv[1]]
+
+    @njit(error_model="numpy", fastmath=fm)
+    def first(a, b):  # complex products and quotients, compiled before the deck kernel
+        return (a * b + a / b).real
+
+    first(1.0 + 2.0j, 3.0 - 1.0j)
+from hsi_crowd.kernel import engine
+rng = np.random.default_rng(7)
+om = 2 * np.pi * np.array([2.1, 5.3, 9.7]); xi = np.array([0.01, 0.02, 0.015]); Mm = np.array([4e4, 3e4, 2e4])
+phi = rng.uniform(-1, 1, (2, 3)); q = rng.normal(size=(3, 4000)) * 1e3
+st, rec = engine.deck_response(q, 1e-3, om, xi, Mm, phi, 1000, True)
+np.save(sys.argv[2], np.concatenate([rec.ravel()] + [np.ravel(v) for v in st.values()]))
+"""
+
+
+@pytest.mark.slow
+def test_deck_response_does_not_depend_on_what_the_process_compiled_before(tmp_path):
+    """Fresh compiles of the deck kernel (each process its own, empty Numba cache) after a
+    function with complex arithmetic compiled with other fast-math flags, and with none:
+    bitwise the same numbers. (Numba compiles its complex product and quotient once per
+    process, with the flags of their first user; the deck kernel used to multiply complex
+    numbers, and its last bits then depended on the process's history: a lateral kernel's
+    strict complex arithmetic compiled first changed them.)"""
+    import os
+    import subprocess
+    import sys
+
+    out = {}
+    for first in ("plain", "strict", "fast"):
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / f"numba_{first}"))
+        f = tmp_path / f"{first}.npy"
+        p = subprocess.run(
+            [sys.executable, "-c", _HISTORY_CHILD, first, str(f)], env=env, capture_output=True, text=True, timeout=600
+        )
+        assert p.returncode == 0, p.stderr[-2000:]
+        out[first] = np.load(f)
+    assert np.array_equal(out["plain"], out["strict"])
+    assert np.array_equal(out["plain"], out["fast"])
