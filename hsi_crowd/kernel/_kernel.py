@@ -471,24 +471,6 @@ def _f_continuous(pdiss, pdeck, ud):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _qh(th, h, p0, v0, a0, p1, v1, a1):
-    """Quintic Hermite interpolation on [0, 1] of a value with its first two
-    derivatives (in time, step h) known at both ends."""
-    t2 = th * th
-    t3 = t2 * th
-    t4 = t3 * th
-    t5 = t4 * th
-    h0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
-    h1 = th - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
-    h2 = 0.5 * t2 - 1.5 * t3 + 1.5 * t4 - 0.5 * t5
-    h3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
-    h4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
-    h5 = 0.5 * t3 - t4 + 0.5 * t5
-    hh = h * h
-    return h0 * p0 + h1 * h * v0 + h2 * hh * a0 + h3 * p1 + h4 * h * v1 + h5 * hh * a1
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def _g_of(ev, u, z, l0, sn, xf, w_tip, w_foot):
     """Event function of one walker (events: g crosses from > 0 to <= 0), from the
     deck's deflection at the swing-leg tip (w_tip) or under the trailing foot (w_foot).
@@ -525,7 +507,8 @@ _ROOT_TOL = 1e-13
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _qh_d(th, h, p0, v0, a0, p1, v1, a1):
-    """:func:`_qh` (the same operations, bitwise the same value) and its derivative in th."""
+    """Quintic Hermite interpolation on [0, 1] of a value with its first two derivatives
+    (in time, step h) known at both ends, and the interpolant's derivative in th."""
     t2 = th * th
     t3 = t2 * th
     t4 = t3 * th
@@ -553,7 +536,7 @@ def _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a)
     its exact derivative dg/dth there.
 
     The value is bitwise :func:`_g_of` of the interpolated state (the same operations as
-    :func:`_qh`, :func:`_w_at` and :func:`_modal_sum`); the modes' values are made and used
+    :func:`_w_at` and :func:`_modal_sum`); the modes' values are made and used
     in one loop, not stored. On the deck the shapes' slopes are those of the sines (the
     Chebyshev recurrence of the cosines beside that of the sines) or of the table's linear
     pieces; off the deck w = 0."""
