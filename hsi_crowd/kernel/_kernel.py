@@ -305,14 +305,13 @@ def _unowned(typingctx, arr):
     return arr(arr), codegen
 
 
-@njit(cache=True, nogil=True)
-def _w_at(x, Y, nm, kind, tab, span):
-    """Deck deflection at x from modal coordinates Y (0 off the deck)."""
-    # (one loop over the modes with the shape's branch inside it: Numba's
-    # reference-count pruning then drops the increments of the array arguments; with a
-    # branch holding their last use it keeps them, two atomic operations per array per
-    # call. Reference counting was a sixth of a crowd's run time before the event
-    # helpers were made leaves of this form.)
+@njit(cache=True, nogil=True, inline="always")
+def _shape_point(x, nm, kind, ng, span):
+    """Where the mode shapes at x come from, for a loop over the modes (the one definition of
+    the deck's shapes at a point in the kernel): (modes to take, 0 off the deck; sines?;
+    sin(a) and 2 cos(a) at a = pi x / span for the sines' Chebyshev recurrence
+    (:func:`_sine_next`); the node of the table (ng nodes over the span) at or below x and
+    the fraction to the next, for :func:`_lerp`)."""
     n = nm if (x >= 0.0 and x <= span) else 0
     sine = kind == SHAPE_SINE
     s1 = 0.0
@@ -325,20 +324,43 @@ def _w_at(x, Y, nm, kind, tab, span):
             s1 = math.sin(a)
             c2 = 2.0 * math.cos(a)
         else:
-            ng = tab.shape[1]
             pos = x / span * (ng - 1)
             i0 = min(int(pos), ng - 2)
             fr = pos - i0
+    return n, sine, s1, c2, i0, fr
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sine_next(c2, s_prev, s_cur):
+    """sin((i + 1) a) from sin(i a), sin((i - 1) a) and c2 = 2 cos(a) (Chebyshev)."""
+    return c2 * s_cur - s_prev
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _lerp(lo, hi, fr):
+    """The value a fraction fr of the way from lo to hi (a tabulated shape between nodes)."""
+    return lo * (1.0 - fr) + hi * fr
+
+
+@njit(cache=True, nogil=True)
+def _w_at(x, Y, nm, kind, tab, span):
+    """Deck deflection at x from modal coordinates Y (0 off the deck)."""
+    # (one loop over the modes with the shape's branch inside it: Numba's
+    # reference-count pruning then drops the increments of the array arguments; with a
+    # branch holding their last use it keeps them, two atomic operations per array per
+    # call. Reference counting was a sixth of a crowd's run time before the event
+    # helpers were made leaves of this form.)
+    n, sine, s1, c2, i0, fr = _shape_point(x, nm, kind, tab.shape[1], span)
     w = 0.0
     sm = 0.0
     sc = s1
     for i in range(n):
         if not sine:
-            phi = tab[i, i0] * (1.0 - fr) + tab[i, i0 + 1] * fr
+            phi = _lerp(tab[i, i0], tab[i, i0 + 1], fr)
         elif i == 0:
             phi = s1
         else:
-            phi = c2 * sc - sm
+            phi = _sine_next(c2, sm, sc)
             sm = sc
             sc = phi
         w += phi * Y[i]
@@ -347,30 +369,23 @@ def _w_at(x, Y, nm, kind, tab, span):
 
 @njit(cache=True, nogil=True)
 def shapes_at(x, nm, kind, tab, span, out):
-    """Mode shapes at x into out[:nm] (Chebyshev recurrence for sines; 0 off the deck)."""
-    if nm == 0:
-        return
-    if x < 0.0 or x > span:
-        for i in range(nm):
-            out[i] = 0.0
-        return
-    if kind == SHAPE_SINE:
-        a = math.pi * x / span
-        out[0] = math.sin(a)
-        c2 = 2.0 * math.cos(a)
-        if nm > 1:
-            out[1] = c2 * out[0]
-        for i in range(2, nm):
-            out[i] = c2 * out[i - 1] - out[i - 2]
-        return
-    ng = tab.shape[1]
-    pos = x / span * (ng - 1)
-    i0 = int(pos)
-    if i0 >= ng - 1:
-        i0 = ng - 2
-    fr = pos - i0
-    for i in range(nm):
-        out[i] = tab[i, i0] * (1.0 - fr) + tab[i, i0 + 1] * fr
+    """Mode shapes at x into out[:nm] (Chebyshev recurrence for sines; 0 off the deck):
+    the values :func:`_w_at` weighs."""
+    n, sine, s1, c2, i0, fr = _shape_point(x, nm, kind, tab.shape[1], span)
+    for i in range(n, nm):
+        out[i] = 0.0
+    sm = 0.0
+    sc = s1
+    for i in range(n):
+        if not sine:
+            phi = _lerp(tab[i, i0], tab[i, i0 + 1], fr)
+        elif i == 0:
+            phi = s1
+        else:
+            phi = _sine_next(c2, sm, sc)
+            sm = sc
+            sc = phi
+        out[i] = phi
 
 
 # ---- scalar helpers of the time loop ---------------------------------------------
@@ -480,12 +495,10 @@ def _g_of(ev, u, z, l0, sn, xf, w_tip, w_foot):
     (gait mode).
     """
     if ev == EV_TD:
-        return z - l0 * sn - w_tip
+        return _tip_gap(z, l0, sn, w_tip)
     if ev == EV_VLO:
         return xf - u
-    rx = u - xf
-    rz = z - w_foot
-    return l0 - math.sqrt(rx * rx + rz * rz)
+    return l0 - _leg_length(u, z, xf, w_foot)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -494,7 +507,7 @@ def _g_state(ev, u, z, l0, sn, cs, xf, Y, nm, kind, tab, span, PT, a):
     trailing foot's cached shapes in PT)."""
     # (a function that passes arrays on pays one pair of atomic reference-count
     # operations per array per call, a leaf like _w_at none: hot loops call leaves)
-    return _g_of(ev, u, z, l0, sn, xf, _w_at(u + l0 * cs, Y, nm if ev == EV_TD else 0, kind, tab, span),
+    return _g_of(ev, u, z, l0, sn, xf, _w_at(_tip_x(u, l0, cs), Y, nm if ev == EV_TD else 0, kind, tab, span),
                  _modal_sum(PT, a, Y, nm if ev == EV_TO else 0))
 
 
@@ -535,8 +548,9 @@ def _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a)
     fraction th of the step (the walker's u, z from wk, the modes from the six arrays), and
     its exact derivative dg/dth there.
 
-    The value is bitwise :func:`_g_of` of the interpolated state (the same operations as
-    :func:`_w_at` and :func:`_modal_sum`); the modes' values are made and used
+    The value is bitwise :func:`_g_of` of the interpolated state: the same leaves
+    (:func:`_tip_gap`, :func:`_leg_length`, the shapes of :func:`_shape_point`) and the
+    sums of :func:`_w_at` and :func:`_modal_sum`; the modes' values are made and used
     in one loop, not stored. On the deck the shapes' slopes are those of the sines (the
     Chebyshev recurrence of the cosines beside that of the sines) or of the table's linear
     pieces; off the deck w = 0."""
@@ -552,31 +566,14 @@ def _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a)
             y, yt = _qh_d(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
             wf += PT[i, a] * y
             wft += PT[i, a] * yt
-        rx = u - wk[WK_XF]
-        rz = z - wf
-        L = math.sqrt(rx * rx + rz * rz)
-        return l0 - L, -(rx * ut + rz * (zt - wft)) / L
-    # EV_TD: the swing-leg tip over the deck at x = u + l0 cos(theta0)
-    x = u + l0 * wk[WK_COS]
-    n = nm if (x >= 0.0 and x <= span) else 0
-    sine = kind == SHAPE_SINE
-    s1 = 0.0
-    c2 = 0.0
-    kx = 0.0  # d(argument)/dx: pi / span (sines) or nodes per metre (table)
-    i0 = 0
-    fr = 0.0
-    if n > 0:
-        if sine:
-            kx = math.pi / span
-            ang = math.pi * x / span
-            s1 = math.sin(ang)
-            c2 = 2.0 * math.cos(ang)
-        else:
-            ng = tab.shape[1]
-            kx = (ng - 1) / span
-            pos = x / span * (ng - 1)
-            i0 = min(int(pos), ng - 2)
-            fr = pos - i0
+        xf = wk[WK_XF]
+        L = _leg_length(u, z, xf, wf)
+        # dL/dth = (rx u_t + rz (z_t - wf_t)) / L
+        return l0 - L, -((u - xf) * ut + (z - wf) * (zt - wft)) / L
+    # EV_TD: the swing-leg tip over the deck
+    ng = tab.shape[1]
+    n, sine, s1, c2, i0, fr = _shape_point(_tip_x(u, l0, wk[WK_COS]), nm, kind, ng, span)
+    kx = math.pi / span if sine else (ng - 1) / span  # d(argument)/dx: sines, or nodes per metre
     w = 0.0
     wt = 0.0
     sm = 0.0
@@ -586,22 +583,22 @@ def _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a)
     for i in range(n):
         y, yt = _qh_d(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
         if not sine:
-            phi = tab[i, i0] * (1.0 - fr) + tab[i, i0 + 1] * fr
+            phi = _lerp(tab[i, i0], tab[i, i0 + 1], fr)
             dphi = (tab[i, i0 + 1] - tab[i, i0]) * kx
         elif i == 0:
             phi = s1
             dphi = kx * cc
         else:
-            phi = c2 * sc - sm
+            phi = _sine_next(c2, sm, sc)
             sm = sc
             sc = phi
-            cn = c2 * cc - cm
+            cn = _sine_next(c2, cm, cc)  # (the cosines' recurrence is the same)
             cm = cc
             cc = cn
             dphi = (i + 1) * kx * cc
         w += phi * y
         wt += dphi * ut * y + phi * yt
-    return z - l0 * wk[WK_SIN] - w, zt - wt
+    return _tip_gap(z, l0, wk[WK_SIN], w), zt - wt
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -924,14 +921,14 @@ def _switch(a, ev, tt, u, z, WS, PL, PT, PD, PI, act, EVLOG, C, Yd, nm, kind, ta
         # trailing (old stance) leg length at this touch-down, for the damper (eq. 2)
         xs = WS[WS_XL, a]
         ws = _modal_sum(PL, a, Yd, nm)
-        ltd = math.sqrt((u - xs) ** 2 + (z - ws) ** 2)
+        ltd = _leg_length(u, z, xs, ws)
         PD[W_LTD, j] = ltd
         WS[WS_LTD, a] = ltd
         den = l0 - ltd
         if den < 1e-12:
             den = 1e-12
         WS[WS_IDEN, a] = 1.0 / den
-        xf = u + l0 * WS[WS_COS, a]
+        xf = _tip_x(u, l0, WS[WS_COS, a])
         PD[F_X0 + new, j] = xf
         PD[F_ON0 + new, j] = 1.0
         shapes_at(xf, nm, kind, tab, span, scratch)
@@ -1226,6 +1223,19 @@ def _tip_height(z, l0, sn):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _tip_x(u, l0, cs):
+    """Horizontal position of the swing-leg tip held at the angle of attack. [m]"""
+    return u + l0 * cs
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _tip_gap(z, l0, sn, w_tip):
+    """The swing-leg tip's height over the deck, w_tip the deck's deflection under it: the
+    touch-down event function. [m]"""
+    return _tip_height(z, l0, sn) - w_tip
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _leg_length(u, z, xf, wf):
     """Length of a leg from its foot at (xf, wf) to the COM at (u, z). [m]"""
     rx = u - xf
@@ -1373,12 +1383,12 @@ def _screen_walker(a, gait_mode, allow_slip, h, WS, PD, act, s0, s1, ends, bnd0,
             hz1 = _tip_height(z1, l0, sn)
             if hz1 > bnd1:
                 return -1, 0.0, 0.0
-            g_end = hz1 - _w_at(u1 + l0 * cs, Y1, nm, kind, tab, span)
+            g_end = _tip_gap(z1, l0, sn, _w_at(_tip_x(u1, l0, cs), Y1, nm, kind, tab, span))
             if g_end > 0.0:
                 return -1, 0.0, 0.0
             hz0 = _tip_height(z0, l0, sn)
             if hz0 <= bnd0:
-                g0 = hz0 - _w_at(u0 + l0 * cs, Y0, nm, kind, tab, span)
+                g0 = _tip_gap(z0, l0, sn, _w_at(_tip_x(u0, l0, cs), Y0, nm, kind, tab, span))
                 g_start = g0
     else:
         ev = EV_TO
@@ -2628,7 +2638,8 @@ def _end_of_step(n, need_eval, gait_mode, span, WS, WV, DK, DV, deck, kind, Yb, 
                 if hz <= _deck_top(Yb, DV[DK_PHIHI], DK[DK_PHILO], nm):
                     # descending with the swing-leg tip already below the deck: the apex
                     # stayed below the touch-down height
-                    below = hz - _w_at(su[a] + l0 * WS[WS_COS, a], Yb, nm, kind, tab, span) <= 0.0
+                    below = _tip_gap(sz[a], l0, WS[WS_SIN, a],
+                                     _w_at(_tip_x(su[a], l0, WS[WS_COS, a]), Yb, nm, kind, tab, span)) <= 0.0
             reason = _stumble_reason(sz[a], sud[a], szd[a], l0, Ls, single, below)
         else:
             reason = _stumble_reason(sz[a], sud[a], szd[a], l0, 0.0, single, False)
