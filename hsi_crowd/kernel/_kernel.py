@@ -3051,10 +3051,20 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
     nmp = max(nm, 1)
     act = np.zeros(NW, np.int64)
     pos = np.full(NW, -1, np.int64)
-    WS = np.zeros((NWS, NW))
+    # WS, PL and PT are the rows of one 64-byte aligned block: at the row length _S (4160
+    # bytes, 64 more than a page) its 61 rows (3 modes) then start at 61 distinct offsets
+    # modulo 4096, and no store to one row can be taken for a store to the address a load of
+    # another reads (4K aliasing, which compares the low 12 address bits first). Allocated
+    # apart, where the allocator put PL and PT against WS made a crowd's run 1.6x slower in
+    # some processes than in others (100 walkers: 11-12 against 17-18e6 pedestrian-steps/s)
+    nrow = NWS + 2 * nmp
+    buf = np.zeros(nrow * NW + 8)
+    o = ((64 - buf.ctypes.data % 64) % 64) // 8
+    BLK = buf[o:o + nrow * NW].reshape((nrow, NW))
+    WS = BLK[:NWS]
+    PL = BLK[NWS:NWS + nmp]
+    PT = BLK[NWS + nmp:]
     DK = np.zeros((NDK, nmp))
-    PL = np.zeros((nmp, NW))
-    PT = np.zeros((nmp, NW))
     wk = np.zeros(16)
     wkb = np.zeros(16)
     PF = np.zeros((2, 4))
