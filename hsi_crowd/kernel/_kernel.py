@@ -1971,10 +1971,11 @@ def _evaluate_ends(stage, stats_pending, nv, nd, cont, WV):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2):
+def _flat_double(a, cont, keep_deck, W1, P1, T1, y0, v0, y1, v1, y2, v2):
     """Slot a of _evaluate_flat's two-leg loop: the deck under both feet (3 modes, in the
     order of _evaluate_crowd's sums), both legs, the accelerations and leg loads into the
-    rows. W1, P1, T1: flat views of WS, PL, PT (row r of slot a at r * _S + a). Returns
+    rows; the deck under the feet too if keep_deck (only the end passes read those rows).
+    W1, P1, T1: flat views of WS, PL, PT (row r of slot a at r * _S + a). Returns
     (u'', z'')."""
     p = P1[a]
     q = T1[a]
@@ -1994,10 +1995,11 @@ def _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2):
     wdl += p * v2
     wt += q * y2
     wdt += q * v2
-    W1[WS_WL * _S + a] = wl
-    W1[WS_WDL * _S + a] = wdl
-    W1[WS_WT * _S + a] = wt
-    W1[WS_WDT * _S + a] = wdt
+    if keep_deck:
+        W1[WS_WL * _S + a] = wl
+        W1[WS_WDL * _S + a] = wdl
+        W1[WS_WT * _S + a] = wt
+        W1[WS_WDT * _S + a] = wdt
     uud = W1[WS_SUD * _S + a]
     im = W1[WS_IM * _S + a]
     fx, fz, plz, ptz, L, Lt, pdiss, pdeck, espr = _legs_crowd(
@@ -2018,7 +2020,7 @@ def _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _flat_single(b, cont, W1, P1, y0, v0, y1, v1, y2, v2):
+def _flat_single(b, cont, keep_deck, W1, P1, y0, v0, y1, v1, y2, v2):
     """Slot b of _evaluate_flat's stance-leg loop (single support): as _flat_double with the
     stance leg alone. (W1, P1 here start at the loop's first slot.) Returns (u'', z'')."""
     p = P1[b]
@@ -2030,8 +2032,9 @@ def _flat_single(b, cont, W1, P1, y0, v0, y1, v1, y2, v2):
     p = P1[2 * _S + b]
     wl += p * y2
     wdl += p * v2
-    W1[WS_WL * _S + b] = wl
-    W1[WS_WDL * _S + b] = wdl
+    if keep_deck:
+        W1[WS_WL * _S + b] = wl
+        W1[WS_WDL * _S + b] = wdl
     uud = W1[WS_SUD * _S + b]
     im = W1[WS_IM * _S + b]
     fx, plz, L, pdiss, pdeck, espr = _stance_leg_crowd(
@@ -2093,18 +2096,19 @@ def _evaluate_flat(stage, stats_pending, h, nv, nd, cont, upd, flat_views, WV, D
     cn = 0.5 * h if stage == STAGE_2 else h
     m_d = min(nd, _S)
     ns = min(min(nv, _S) - max(m_d, 0), _S)
+    # (the deck under the feet is kept for the end passes only: stages 2-4 do not store it)
     if upd:
         for a in range(m_d):
-            xdd, ydd = _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2)
+            xdd, ydd = _flat_double(a, cont, False, W1, P1, T1, y0, v0, y1, v1, y2, v2)
             _flat_rk4(a, W1, wgt, cn, xdd, ydd)
         for j in range(ns):
-            xdd, ydd = _flat_single(j, cont, W1s, P1s, y0, v0, y1, v1, y2, v2)
+            xdd, ydd = _flat_single(j, cont, False, W1s, P1s, y0, v0, y1, v1, y2, v2)
             _flat_rk4(j, W1s, wgt, cn, xdd, ydd)
     else:
         for a in range(m_d):
-            _flat_double(a, cont, W1, P1, T1, y0, v0, y1, v1, y2, v2)
+            _flat_double(a, cont, True, W1, P1, T1, y0, v0, y1, v1, y2, v2)
         for j in range(ns):
-            _flat_single(j, cont, W1s, P1s, y0, v0, y1, v1, y2, v2)
+            _flat_single(j, cont, True, W1s, P1s, y0, v0, y1, v1, y2, v2)
     _evaluate_ends(stage, stats_pending, nv, nd, cont, WV)
 
 
@@ -2529,16 +2533,16 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
             quiet_double = l0 - lt1_[a] > 0.0
             quiet = quiet_single if ds_[a] == 0.0 else quiet_double
             flag[a] = 0.0 if quiet else 1.0
-    for a in range(n):
-        if pre and flag[a] == 0.0:
+    for j in range(n):
+        if pre and flag[j] == 0.0:
             continue
         # (in repair mode the deck's corrections can leave an event function a
         # rounding-level step below zero at the start: an event there)
-        ev, th, gp = _screen_walker(a, gait_mode, rep, h, WS, PD, act,
-                                    (WS[WS_U, a], WS[WS_Z, a], WS[WS_UD, a], WS[WS_ZD, a], WS[WS_K1U, a],
-                                     WS[WS_K1Z, a]),
-                                    (WS[WS_U1, a], WS[WS_Z1, a], WS[WS_UD1, a], WS[WS_ZD1, a], WS[WS_DUDD, a],
-                                     WS[WS_DZDD, a], WS[WS_LT, a]),
+        ev, th, gp = _screen_walker(j, gait_mode, rep, h, WS, PD, act,
+                                    (WS[WS_U, j], WS[WS_Z, j], WS[WS_UD, j], WS[WS_ZD, j], WS[WS_K1U, j],
+                                     WS[WS_K1Z, j]),
+                                    (WS[WS_U1, j], WS[WS_Z1, j], WS[WS_UD1, j], WS[WS_ZD1, j], WS[WS_DUDD, j],
+                                     WS[WS_DZDD, j], WS[WS_LT, j]),
                                     (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, wk, nm, kind, tab, span, PT)
         if ev < 0:
             continue
@@ -2550,14 +2554,14 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
                     DK[DK_CV, i] = 0.0
                     DK[DK_CA, i] = 0.0
             nrep += 1
-            th_stop = _repair(a, (ev, th, gp), tt, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, (PD, PI),
+            th_stop = _repair(j, (ev, th, gp), tt, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, (PD, PI),
                               EVLOG, C, deck, nm, kind, span, (Yb, Vb, A0, Y1, V1, DA), scratch)
             if th_stop >= 0.0:
                 break
             continue
         if th < best:
             best = th
-            a_b = a
+            a_b = j
             ev_b = ev
             gp_b = gp
             for q in range(NWK):
