@@ -1971,10 +1971,11 @@ def _evaluate_ends(stage, stats_pending, nv, nd, cont, WV):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _flat_double(a, cont, keep_deck, W1, P1, T1, y0, v0, y1, v1, y2, v2):
+def _flat_double(a, cont, keep, W1, P1, T1, y0, v0, y1, v1, y2, v2):
     """Slot a of _evaluate_flat's two-leg loop: the deck under both feet (3 modes, in the
-    order of _evaluate_crowd's sums), both legs, the accelerations and leg loads into the
-    rows; the deck under the feet too if keep_deck (only the end passes read those rows).
+    order of _evaluate_crowd's sums), both legs, the leg loads into their rows, and if keep
+    the deck under the feet and the accelerations too (read after an evaluation at an
+    interval's start or end only; RK4's stages 2-4 take the accelerations returned).
     W1, P1, T1: flat views of WS, PL, PT (row r of slot a at r * _S + a). Returns
     (u'', z'')."""
     p = P1[a]
@@ -1995,7 +1996,7 @@ def _flat_double(a, cont, keep_deck, W1, P1, T1, y0, v0, y1, v1, y2, v2):
     wdl += p * v2
     wt += q * y2
     wdt += q * v2
-    if keep_deck:
+    if keep:
         W1[WS_WL * _S + a] = wl
         W1[WS_WDL * _S + a] = wdl
         W1[WS_WT * _S + a] = wt
@@ -2012,15 +2013,16 @@ def _flat_double(a, cont, keep_deck, W1, P1, T1, y0, v0, y1, v1, y2, v2):
         fcv = W1[WS_FC * _S + a]
     xdd = (fx + fcv) * im
     ydd = fz * im - G
-    W1[WS_DUDD * _S + a] = xdd
-    W1[WS_DZDD * _S + a] = ydd
+    if keep:
+        W1[WS_DUDD * _S + a] = xdd
+        W1[WS_DZDD * _S + a] = ydd
     W1[WS_PLZ * _S + a] = plz
     W1[WS_PTZ * _S + a] = ptz
     return xdd, ydd
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _flat_single(b, cont, keep_deck, W1, P1, y0, v0, y1, v1, y2, v2):
+def _flat_single(b, cont, keep, W1, P1, y0, v0, y1, v1, y2, v2):
     """Slot b of _evaluate_flat's stance-leg loop (single support): as _flat_double with the
     stance leg alone. (W1, P1 here start at the loop's first slot.) Returns (u'', z'')."""
     p = P1[b]
@@ -2032,7 +2034,7 @@ def _flat_single(b, cont, keep_deck, W1, P1, y0, v0, y1, v1, y2, v2):
     p = P1[2 * _S + b]
     wl += p * y2
     wdl += p * v2
-    if keep_deck:
+    if keep:
         W1[WS_WL * _S + b] = wl
         W1[WS_WDL * _S + b] = wdl
     uud = W1[WS_SUD * _S + b]
@@ -2046,8 +2048,9 @@ def _flat_single(b, cont, keep_deck, W1, P1, y0, v0, y1, v1, y2, v2):
         fcv = W1[WS_FC * _S + b]
     xdd = (fx + fcv) * im
     ydd = plz * im - G
-    W1[WS_DUDD * _S + b] = xdd
-    W1[WS_DZDD * _S + b] = ydd
+    if keep:
+        W1[WS_DUDD * _S + b] = xdd
+        W1[WS_DZDD * _S + b] = ydd
     W1[WS_PLZ * _S + b] = plz
     W1[WS_PTZ * _S + b] = 0.0
     return xdd, ydd
@@ -2096,7 +2099,8 @@ def _evaluate_flat(stage, stats_pending, h, nv, nd, cont, upd, flat_views, WV, D
     cn = 0.5 * h if stage == STAGE_2 else h
     m_d = min(nd, _S)
     ns = min(min(nv, _S) - max(m_d, 0), _S)
-    # (the deck under the feet is kept for the end passes only: stages 2-4 do not store it)
+    # (the deck under the feet and the accelerations are stored where something reads them:
+    # not at stages 2-4)
     if upd:
         for a in range(m_d):
             xdd, ydd = _flat_double(a, cont, False, W1, P1, T1, y0, v0, y1, v1, y2, v2)
