@@ -3213,6 +3213,11 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
 # ----------------------------------------------------------------------------------
 # the periodic gait on rigid ground: apex return map and its fixed point
 # ----------------------------------------------------------------------------------
+# (every compiled function that reaches run holds and caches its own optimised copy of the
+# whole kernel, some 6 s of a cold compile each: the helpers below that only the array
+# entries call (footfall, _map_residual, find_gait, refine_gait) are inlined into them, so
+# that only run, apex_map, footfalls, find_gaits and refine_gaits compile one. This path
+# is compiled strictly (no fast-math), so inlining cannot change its numbers.)
 
 @njit(cache=True, nogil=True)
 def apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
@@ -3289,7 +3294,7 @@ def apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
         out[AM_STATUS] = 10.0 + PI[I_REASON, 0]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def footfall(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n_td, T_guess, F, out):
     """The footfall of a walker's periodic gait on rigid ground, and the gait's force harmonics.
 
@@ -3476,7 +3481,7 @@ def footfalls(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n_td, T_guess, F, ou
                  F[q], out[q])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _map_residual(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
     apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out)
     if out[AM_STATUS] != 0.0:
@@ -3484,7 +3489,7 @@ def _map_residual(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
     return out[AM_Z] - z0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def find_gait(m, k, l0, c, theta0, E0, dt, integ, ctrl, n_scan, res):
     """Fixed point of the apex map: scan z0, then Illinois refinement, then the slope.
 
@@ -3592,7 +3597,7 @@ def find_gaits(m, k, l0, c, theta0, E0, dt, integ, ctrl, n_scan, res):
         find_gait(m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, n_scan, res[q])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def refine_gait(z_guess, m, k, l0, c, theta0, E0, dt, integ, ctrl, res):
     """Fixed point of the apex map near an estimate z_guess (secant iterations), and its slope.
 
