@@ -15,6 +15,12 @@ so that the host's drift (up to 2x over minutes) falls on both sides alike:
 
 Prints every pair, the median ratio new/ref (speed-up, > 1 is faster) with its quartiles,
 the median absolute figures, and the host probe at the start and at the end.
+
+Both kernels are first compiled into the Numba cache by a child process, so that the
+measuring process loads both from the cache: a kernel compiled in the measuring process ran
+one walker 8 % slower than the same kernel loaded from the cache (4.87 against 5.29·10⁶
+pedestrian-steps/s, whichever side was compiled there; both loaded: 5.289 and 5.289;
+December 22 2026), and a Sétra III realization about 2 % faster.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import subprocess
 import sys
 import time
 
@@ -64,13 +71,20 @@ def main(argv=None):
     p.add_argument("--new", default="hsi_crowd.kernel._kernel")
     p.add_argument("--pairs", type=int, default=6)
     p.add_argument("--cases", nargs="*", default=["1", "100", "setra"])
+    p.add_argument("--warm-only", action="store_true", help=argparse.SUPPRESS)  # the child below
     a = p.parse_args(argv)
+    if not a.warm_only:
+        # compile (or load) both kernels in a child process: this one then loads both from the
+        # cache, so that neither side runs code compiled in the measuring process
+        child = [sys.executable, os.path.abspath(__file__), "--ref", a.ref, "--new", a.new, "--pairs", "1"]
+        subprocess.run([*child, "--cases", *a.cases, "--warm-only"], check=True)
     Kr, Kn = B.load(a.ref), B.load(a.new)
     from hsi_crowd.study.files import load_study
 
     study = load_study(STUDY)
-    print(f"nproc {os.cpu_count()}  load average {os.getloadavg()}")
-    print(host_probe.describe(host_probe.scalar_flops()))
+    if not a.warm_only:
+        print(f"nproc {os.cpu_count()}  load average {os.getloadavg()}")
+        print(host_probe.describe(host_probe.scalar_flops()))
     solver = SolverSettings()
     pools = {id(K): B.crowd_walkers(K, 50, solver) for K in (Kr, Kn)}
     cases = {
@@ -84,6 +98,8 @@ def main(argv=None):
         # signature, the gait tables), so that no pair times a one-off on one side
         for i in range(a.pairs if key == "setra" else 1):
             f(Kr, i), f(Kn, i)
+        if a.warm_only:
+            continue
         rows = []
         for i in range(a.pairs):
             order = (Kr, Kn) if i % 2 == 0 else (Kn, Kr)
@@ -99,8 +115,9 @@ def main(argv=None):
             f"(quartiles {q[0]:.3f}-{q[2]:.3f}, {a.pairs} pairs)",
             flush=True,
         )
-    print(f"load average {os.getloadavg()}")
-    print(host_probe.describe(host_probe.scalar_flops()) + " (at the end)")
+    if not a.warm_only:
+        print(f"load average {os.getloadavg()}")
+        print(host_probe.describe(host_probe.scalar_flops()) + " (at the end)")
     return 0
 
 
