@@ -342,6 +342,19 @@ def _lerp(lo, hi, fr):
     return lo * (1.0 - fr) + hi * fr
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _shape_next(i, sine, s1, c2, sm, sc, lo, hi, fr):
+    """Mode i's shape at the point of :func:`_shape_point`, for a loop over the modes in
+    order: (phi, sm, sc), the sines' recurrence state (sin((i - 1) a), sin(i a)) carried
+    from mode to mode; lo, hi: a table's values at the point's two nodes (unused for sines)."""
+    if not sine:
+        return _lerp(lo, hi, fr), sm, sc
+    if i == 0:
+        return s1, sm, sc
+    phi = _sine_next(c2, sm, sc)
+    return phi, sc, phi
+
+
 @njit(cache=True, nogil=True)
 def _w_at(x, Y, nm, kind, tab, span):
     """Deck deflection at x from modal coordinates Y (0 off the deck)."""
@@ -355,14 +368,8 @@ def _w_at(x, Y, nm, kind, tab, span):
     sm = 0.0
     sc = s1
     for i in range(n):
-        if not sine:
-            phi = _lerp(tab[i, i0], tab[i, i0 + 1], fr)
-        elif i == 0:
-            phi = s1
-        else:
-            phi = _sine_next(c2, sm, sc)
-            sm = sc
-            sc = phi
+        lo, hi = (0.0, 0.0) if sine else (tab[i, i0], tab[i, i0 + 1])
+        phi, sm, sc = _shape_next(i, sine, s1, c2, sm, sc, lo, hi, fr)
         w += phi * Y[i]
     return w
 
@@ -377,15 +384,8 @@ def shapes_at(x, nm, kind, tab, span, out):
     sm = 0.0
     sc = s1
     for i in range(n):
-        if not sine:
-            phi = _lerp(tab[i, i0], tab[i, i0 + 1], fr)
-        elif i == 0:
-            phi = s1
-        else:
-            phi = _sine_next(c2, sm, sc)
-            sm = sc
-            sc = phi
-        out[i] = phi
+        lo, hi = (0.0, 0.0) if sine else (tab[i, i0], tab[i, i0 + 1])
+        out[i], sm, sc = _shape_next(i, sine, s1, c2, sm, sc, lo, hi, fr)
 
 
 # ---- scalar helpers of the time loop ---------------------------------------------
@@ -582,16 +582,13 @@ def _g_interp(ev, th, h, wk, Y0, V0, A0, Y1, V1, A1, nm, kind, tab, span, PT, a)
     cc = 0.5 * c2
     for i in range(n):
         y, yt = _qh_d(th, h, Y0[i], V0[i], A0[i], Y1[i], V1[i], A1[i])
+        lo, hi = (0.0, 0.0) if sine else (tab[i, i0], tab[i, i0 + 1])
+        phi, sm, sc = _shape_next(i, sine, s1, c2, sm, sc, lo, hi, fr)
         if not sine:
-            phi = _lerp(tab[i, i0], tab[i, i0 + 1], fr)
-            dphi = (tab[i, i0 + 1] - tab[i, i0]) * kx
+            dphi = (hi - lo) * kx
         elif i == 0:
-            phi = s1
             dphi = kx * cc
         else:
-            phi = _sine_next(c2, sm, sc)
-            sm = sc
-            sc = phi
             cn = _sine_next(c2, cm, cc)  # (the cosines' recurrence is the same)
             cm = cc
             cc = cn
