@@ -2534,16 +2534,16 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
             quiet_double = l0 - lt1_[a] > 0.0
             quiet = quiet_single if ds_[a] == 0.0 else quiet_double
             flag[a] = 0.0 if quiet else 1.0
-    for j in range(n):
-        if pre and flag[j] == 0.0:
+    for a in range(n):
+        if pre and flag[a] == 0.0:
             continue
         # (in repair mode the deck's corrections can leave an event function a
         # rounding-level step below zero at the start: an event there)
-        ev, th, gp = _screen_walker(j, gait_mode, rep, h, WS, PD, act,
-                                    (WS[WS_U, j], WS[WS_Z, j], WS[WS_UD, j], WS[WS_ZD, j], WS[WS_K1U, j],
-                                     WS[WS_K1Z, j]),
-                                    (WS[WS_U1, j], WS[WS_Z1, j], WS[WS_UD1, j], WS[WS_ZD1, j], WS[WS_DUDD, j],
-                                     WS[WS_DZDD, j], WS[WS_LT, j]),
+        ev, th, gp = _screen_walker(a, gait_mode, rep, h, WS, PD, act,
+                                    (WS[WS_U, a], WS[WS_Z, a], WS[WS_UD, a], WS[WS_ZD, a], WS[WS_K1U, a],
+                                     WS[WS_K1Z, a]),
+                                    (WS[WS_U1, a], WS[WS_Z1, a], WS[WS_UD1, a], WS[WS_ZD1, a], WS[WS_DUDD, a],
+                                     WS[WS_DZDD, a], WS[WS_LT, a]),
                                     (Yb, Vb, A0, Y1, V1, DA), bnd0, bnd1, wk, nm, kind, tab, span, PT)
         if ev < 0:
             continue
@@ -2555,14 +2555,14 @@ def _screen_events(tt, h, n, gait_mode, rep, cont, WS, WV, DK, DV, deck, kind, s
                     DK[DK_CV, i] = 0.0
                     DK[DK_CA, i] = 0.0
             nrep += 1
-            th_stop = _repair(j, (ev, th, gp), tt, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, (PD, PI),
+            th_stop = _repair(a, (ev, th, gp), tt, h, cont, gait_mode, WS, PL, PT, DK, PF, wk, act, (PD, PI),
                               EVLOG, C, deck, nm, kind, span, (Yb, Vb, A0, Y1, V1, DA), scratch)
             if th_stop >= 0.0:
                 break
             continue
         if th < best:
             best = th
-            a_b = j
+            a_b = a
             ev_b = ev
             gp_b = gp
             for q in range(NWK):
