@@ -76,8 +76,9 @@ def main(argv=None):
     if not a.warm_only:
         # compile (or load) both kernels in a child process: this one then loads both from the
         # cache, so that neither side runs code compiled in the measuring process
-        child = [sys.executable, os.path.abspath(__file__), "--ref", a.ref, "--new", a.new, "--pairs", "1"]
-        subprocess.run([*child, "--cases", *a.cases, "--warm-only"], check=True)
+        here = os.path.abspath(__file__)
+        warm = ["--ref", a.ref, "--new", a.new, "--pairs", "1", "--cases", *a.cases, "--warm-only"]
+        subprocess.run([sys.executable, here, *warm], check=True)
     Kr, Kn = B.load(a.ref), B.load(a.new)
     from hsi_crowd.study.files import load_study
 
