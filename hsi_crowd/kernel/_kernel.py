@@ -174,6 +174,8 @@ NAM = 9
 FF_TD, FF_TC, FF_T, FF_STEP, FF_XTD, FF_STATUS = range(6)
 FF_DLF0, FF_DLF1, FF_DLF2, FF_DLF3, FF_PH1, FF_PH2, FF_PH3 = range(6, 13)
 NFF = 13
+# tasks of the rigid-ground entry rigid_ground() (one compiled copy of run for all of them)
+RG_APEX_MAP, RG_FIND_GAIT, RG_REFINE_GAIT, RG_FOOTFALL = range(4)
 # integer options of run() passed through an array (apex_map, footfall: one compiled copy of run)
 OPT_KIND, OPT_REC_EVERY, OPT_REC_PED, OPT_REPAIR, OPT_GAIT_MODE = range(5)
 
@@ -258,8 +260,8 @@ PF_LEAD, PF_TRAIL = 0, 1
 # Fast-math, and where it may be used. A kernel loaded from Numba's cache must compute
 # bitwise what the same kernel compiled in the process computes (serial = Dask, reruns of
 # a realization). With FMA contraction or reassociation that fails for code the gait
-# search executes: find_gaits -> apex_map -> run -> _steps is compiled into find_gaits'
-# own library, and the copy a freshly compiling process executes is not optimised like
+# search executes: rigid_ground -> apex_map -> run -> _steps is compiled into
+# rigid_ground's own library, and the copy a freshly compiling process executes is not optimised like
 # the copy written to the cache, so that gaits differed by 4e-10 m between the two
 # (measured: kernels with contraction in the walker's leaf functions). The gait search
 # runs one walker on rigid ground, so code it executes is compiled without fast-math
@@ -3211,10 +3213,12 @@ def run(opts, deck, kind, span, walkers, Yb, Vb, stats, rec, EVLOG, C):
 # the periodic gait on rigid ground: apex return map and its fixed point
 # ----------------------------------------------------------------------------------
 # (every compiled function that reaches run holds and caches its own optimised copy of the
-# whole kernel, some 6 s of a cold compile each: the helpers below that only the array
-# entries call (footfall, _map_residual, find_gait, refine_gait) are inlined into them, so
-# that only run, apex_map, footfalls, find_gaits and refine_gaits compile one. This path
-# is compiled strictly (no fast-math), so inlining cannot change its numbers.)
+# whole kernel, some 6 s of a cold compile each: the helpers below (footfall, _map_residual,
+# find_gait, refine_gait) are inlined into the one array entry that calls them, rigid_ground,
+# so that only run, apex_map and rigid_ground compile one. apex_map stays a function: the gait
+# searches call it at 12 places, and inlined at each it made rigid_ground take 26 s to
+# compile, against some 7 s as a copy of its own. This path is compiled strictly (no
+# fast-math), so inlining cannot change its numbers.)
 
 @njit(cache=True, nogil=True)
 def apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
@@ -3470,14 +3474,6 @@ def footfall(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n_td, T_guess, F, out
     out[FF_STATUS] = 0.0
 
 
-@njit(cache=True, nogil=True)
-def footfalls(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n_td, T_guess, F, out):
-    """:func:`footfall` for arrays of walkers: F has shape (n, n_tau), out (n, NFF)."""
-    for q in range(m.shape[0]):
-        footfall(z0[q], m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, n_td, T_guess[q],
-                 F[q], out[q])
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _map_residual(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out):
     apex_map(z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, out)
@@ -3587,13 +3583,6 @@ def find_gait(m, k, l0, c, theta0, E0, dt, integ, ctrl, n_scan, res):
     res[GR_T_TO] = out[AM_T_TO]
 
 
-@njit(cache=True, nogil=True)
-def find_gaits(m, k, l0, c, theta0, E0, dt, integ, ctrl, n_scan, res):
-    """find_gait for arrays of walkers; res has shape (n, 11)."""
-    for q in range(m.shape[0]):
-        find_gait(m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, n_scan, res[q])
-
-
 @njit(cache=True, nogil=True, inline="always")
 def refine_gait(z_guess, m, k, l0, c, theta0, E0, dt, integ, ctrl, res):
     """Fixed point of the apex map near an estimate z_guess (secant iterations), and its slope.
@@ -3651,7 +3640,26 @@ def refine_gait(z_guess, m, k, l0, c, theta0, E0, dt, integ, ctrl, res):
 
 
 @njit(cache=True, nogil=True)
-def refine_gaits(z_guess, m, k, l0, c, theta0, E0, dt, integ, ctrl, res):
-    """refine_gait for arrays of walkers; res has shape (n, 11)."""
+def rigid_ground(task, z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n, T_guess, F, out):
+    """Walkers on rigid ground, one per row: the one compiled entry of every rigid-ground task.
+
+    (Each compiled function that reaches run holds its own optimised copy of the kernel,
+    some 6 s of a cold compile and 0.9 MB of cache: the tasks share this one.)
+    task RG_APEX_MAP: one step of the apex map (:func:`apex_map`) from z0[q], out (n, NAM);
+    RG_FIND_GAIT: the periodic gait (:func:`find_gait`, n z0 samples in the scan), out (n, NGR);
+    RG_REFINE_GAIT: the periodic gait from the estimate z0[q] (:func:`refine_gait`), out (n, NGR);
+    RG_FOOTFALL: the footfall of the gait at apex height z0[q] (:func:`footfall`, touch-down n,
+    step time T_guess[q]), F (n, n_tau), out (n, NFF).
+    Walker q: m[q] [kg], k[q] [N/m], l0[q] [m], c[q] [N s/m], theta0[q] [rad], E0[q] [J]. Arrays
+    a task does not use may have no columns (F) or any values (z0, T_guess) but one row per walker.
+    """
     for q in range(m.shape[0]):
-        refine_gait(z_guess[q], m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, res[q])
+        if task == RG_APEX_MAP:
+            apex_map(z0[q], m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, out[q])
+        elif task == RG_FIND_GAIT:
+            find_gait(m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, n, out[q])
+        elif task == RG_REFINE_GAIT:
+            refine_gait(z0[q], m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, out[q])
+        else:
+            footfall(z0[q], m[q], k[q], l0[q], c[q], theta0[q], E0[q], dt, integ, ctrl, n, T_guess[q], F[q],
+                     out[q])

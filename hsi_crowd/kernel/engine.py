@@ -7,7 +7,7 @@ into the kernel's arrays, calls it, and turns what comes back into named outcome
 * :func:`run_walkers` -> :class:`Run`: every walker's outcome (:class:`WalkerOutcomes`:
   crossed or stumbled and why, step frequency and length, speed, control work and
   forces), the station statistics, the counters, the event log and the records;
-* :func:`find_gaits`, :func:`refine_gaits`, :func:`apex_map`: the periodic gait on
+* :func:`find_gaits`, :func:`refine_gaits`, :func:`apex_map`, :func:`apex_maps`: the periodic gait on
   rigid ground as structured arrays with named fields (:data:`GAIT_DTYPE`);
 * :func:`footfalls`: a walker's rigid-ground footfall and its load factors;
 * :func:`footfall_modal_loads`, :func:`harmonic_modal_loads`, :func:`deck_response`: the
@@ -51,6 +51,7 @@ __all__ = [
     "find_gaits",
     "refine_gaits",
     "apex_map",
+    "apex_maps",
     "footfalls",
     "empty_gaits",
     "G",
@@ -160,22 +161,39 @@ def _columns(*arrays):
     return [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in arrays]
 
 
+def _rigid_ground(task, z0, cols, solver, out, n=0, T_guess=None, F=None):
+    """One call of the kernel's rigid-ground entry (:func:`hsi_crowd.kernel._kernel.rigid_ground`)
+    for the walkers of ``cols`` (mass, k_leg, leg_length, c_leg, theta0, energy)."""
+    nw = cols[0].size
+    K.rigid_ground(
+        task,
+        z0,
+        *cols,
+        *_solver_args(solver),
+        int(n),
+        z0 if T_guess is None else T_guess,
+        np.zeros((nw, 0)) if F is None else F,
+        out,
+    )
+    return out
+
+
 def find_gaits(mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings) -> np.ndarray:
     """The periodic gaits of walkers given by arrays (SI, radians): the bracket scan of
     the apex return map and its refinement (:func:`hsi_crowd.kernel._kernel.find_gait`).
     Returns a structured array of :data:`GAIT_DTYPE`, one per walker."""
     cols = _columns(mass, k_leg, leg_length, c_leg, theta0, energy)
     res = np.zeros((cols[0].size, len(GAIT_DTYPE)))
-    K.find_gaits(*cols, *_solver_args(solver), N_SCAN, res)
+    _rigid_ground(K.RG_FIND_GAIT, cols[0], cols, solver, res, n=N_SCAN)
     return res.view(GAIT_DTYPE).reshape(-1)
 
 
 def refine_gaits(z_guess, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings) -> np.ndarray:
     """Periodic gaits from apex-height estimates ``z_guess`` [m] (status GAIT_NONE where
     the refinement from the estimate fails; :func:`find_gaits` then searches)."""
-    cols = _columns(z_guess, mass, k_leg, leg_length, c_leg, theta0, energy)
-    res = np.zeros((cols[0].size, len(GAIT_DTYPE)))
-    K.refine_gaits(*cols, *_solver_args(solver), res)
+    z, *cols = _columns(z_guess, mass, k_leg, leg_length, c_leg, theta0, energy)
+    res = np.zeros((z.size, len(GAIT_DTYPE)))
+    _rigid_ground(K.RG_REFINE_GAIT, z, cols, solver, res)
     return res.view(GAIT_DTYPE).reshape(-1)
 
 
@@ -184,20 +202,18 @@ def apex_map(z0, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverS
     height, z' and speed one step later, the step's time and length, touch-down and
     toe-off times, the status (0 ok, 10 + stumble reason, 20 without the energy to
     start) and the start speed."""
-    out = np.zeros(_NAM)
-    K.apex_map(
-        float(z0),
-        float(mass),
-        float(k_leg),
-        float(leg_length),
-        float(c_leg),
-        float(theta0),
-        float(energy),
-        *_solver_args(solver),
-        out,
-    )
-    v = out.tolist()  # (Python floats: one conversion, not one numpy scalar per row)
+    z, *cols = _columns(*(float(a) for a in (z0, mass, k_leg, leg_length, c_leg, theta0, energy)))
+    out = _rigid_ground(K.RG_APEX_MAP, z, cols, solver, np.zeros((1, _NAM)))
+    v = out[0].tolist()  # (Python floats: one conversion, not one numpy scalar per row)
     return {_APEX[i]: v[i] for i in range(_NAM)}
+
+
+def apex_maps(z0, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings) -> dict:
+    """:func:`apex_map` for walkers given by arrays (one kernel call for all): a dict of
+    arrays with apex_map's keys, one value per walker."""
+    z, *cols = _columns(z0, mass, k_leg, leg_length, c_leg, theta0, energy)
+    out = _rigid_ground(K.RG_APEX_MAP, z, cols, solver, np.zeros((z.size, _NAM)))
+    return {_APEX[i]: out[:, i].copy() for i in range(_NAM)}
 
 
 def footfalls(
@@ -224,7 +240,7 @@ def footfalls(
     n = cols[0].size
     F = np.zeros((n, int(n_tau)))
     out = np.zeros((n, _NFF))
-    K.footfalls(*cols[:7], *_solver_args(solver), int(n_td), cols[7], F, out)
+    _rigid_ground(K.RG_FOOTFALL, cols[0], cols[1:7], solver, out, n=n_td, T_guess=cols[7], F=F)
     return F, {
         "t_td": out[:, K.FF_TD].copy(),
         "x_td": out[:, K.FF_XTD].copy(),

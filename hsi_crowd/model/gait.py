@@ -250,26 +250,30 @@ class GaitTable:
         m = 80.0
         # the walkers' stiffness, damping, interpolated apex height and slope for all of
         # them at once (elementwise: the numbers of the one-walker calls), then the check
-        # of each interpolated gait by one step of the apex map
+        # of every interpolated gait by one step of the apex map (one kernel call for all)
+        # and the root finder for those that fail it
         idx = np.flatnonzero(inside)
         ths = theta0[idx]
         ks = np.asarray(eq8_leg_stiffness(ths, self.leg_length, factor=self.k_factor), float)
         cs = np.asarray(leg_damping_coefficient(self.damping_ratio, ks, m), float)
         z0s = z_spl(ths)
         slopes = s_spl(ths)
-        for j, q in enumerate(idx):
-            th = float(ths[j])
-            params = (m, float(ks[j]), self.leg_length, float(cs[j]), th, self.energy_per_mass * m)
-            z0 = float(z0s[j])
-            mo = engine.apex_map(z0, *params, self.solver)
-            if mo["status"] == 0.0 and abs(mo["apex_height"] - z0) < check_tol * self.leg_length:
-                out["apex_height"][q] = z0
-                out["apex_speed"][q] = mo["start_speed"]
-                out["step_time"][q] = mo["step_time"]
-                out["step_length"][q] = mo["step_length"]
-                out["stability_slope"][q] = float(slopes[j])
-                out["status"][q] = GAIT_STABLE
-                continue
+        e0 = self.energy_per_mass * m
+        nq = idx.size
+        mo = engine.apex_maps(
+            z0s, np.full(nq, m), ks, np.full(nq, self.leg_length), cs, ths, np.full(nq, e0), self.solver
+        )
+        good = (mo["status"] == 0.0) & (np.abs(mo["apex_height"] - z0s) < check_tol * self.leg_length)
+        ok = idx[good]
+        out["apex_height"][ok] = z0s[good]
+        out["apex_speed"][ok] = mo["start_speed"][good]
+        out["step_time"][ok] = mo["step_time"][good]
+        out["step_length"][ok] = mo["step_length"][good]
+        out["stability_slope"][ok] = slopes[good]
+        out["status"][ok] = GAIT_STABLE
+        for j in np.flatnonzero(~good):
+            q = idx[j]
+            params = (m, float(ks[j]), self.leg_length, float(cs[j]), float(ths[j]), e0)
             n_exact += 1
             res = engine.find_gaits(*params, self.solver)[0]
             if res["status"] == GAIT_STABLE:
