@@ -57,6 +57,30 @@ def test_apex_map_has_a_stable_fixed_point_for_the_paper_walker(paper_walker, pa
     assert 1.0 < paper_gait.speed < 1.5 and 1.5 < paper_gait.step_frequency < 2.2
 
 
+def test_apex_maps_of_many_walkers_are_the_apex_maps_of_each(paper_walker, paper_gait, base_solver):
+    """The array call (one kernel call for all rows, as the gait lookup checks its
+    interpolated gaits) gives each walker bitwise what a call of its own gives: a row
+    that read another row's parameters, or kept state from it, would differ. The rows mix
+    angles, stiffnesses and one start without the energy to move (status 20)."""
+    from hsi_crowd.kernel import engine
+
+    w = paper_walker
+    z = paper_gait.apex_height
+    rows = [
+        (z, w.mass, w.k_leg, w.leg_length, w.c_leg, w.theta0, w.energy),
+        (z + 2e-3, w.mass, 1.05 * w.k_leg, w.leg_length, w.c_leg, w.theta0 + 0.01, w.energy),
+        (z, 1.2 * w.mass, w.k_leg, w.leg_length, 0.9 * w.c_leg, w.theta0 - 0.01, 1.2 * w.energy),
+        (z, w.mass, w.k_leg, w.leg_length, w.c_leg, w.theta0, 0.5 * w.energy),  # no energy to start
+    ]
+    many = engine.apex_maps(*np.array(rows).T, base_solver)
+    for j, r in enumerate(rows):
+        one = engine.apex_map(*r, base_solver)
+        assert set(one) == set(many)
+        for key, value in one.items():
+            np.testing.assert_array_equal(many[key][j], value, err_msg=f"row {j}, {key}")
+    assert many["status"].tolist()[:3] == [0.0, 0.0, 0.0] and many["status"][3] == 20.0
+
+
 def test_step_frequency_at_62_deg_matches_the_bridge(paper_bridge3):
     """The paper: at theta0 = 62 deg (k from eq. 8) the step frequency is 'consistent with'
     f_1 = 1.65 Hz, which is why the responses peak there."""
