@@ -67,9 +67,32 @@ def load(spec: str):
         s.loader.exec_module(mod)
     else:
         mod = importlib.import_module(spec)
+    if not hasattr(mod, "rigid_ground"):
+        _add_rigid_ground(mod)
     if mod.run.py_func.__code__.co_argcount == 30:
         return _GroupedKernel(mod)
     return mod
+
+
+def _add_rigid_ground(mod):
+    """An older kernel (before 4590d4b), whose rigid-ground tasks were array entries of their
+    own (apex_map, find_gaits, refine_gaits, footfalls): the one entry today's engine calls,
+    ``rigid_ground``, as a Python adapter of those (the tasks' numbers are the engine's)."""
+    mod.RG_APEX_MAP, mod.RG_FIND_GAIT, mod.RG_REFINE_GAIT, mod.RG_FOOTFALL = range(4)
+
+    def rigid_ground(task, z0, m, k, l0, c, theta0, E0, dt, integ, ctrl, n, T_guess, F, out):
+        walkers = (m, k, l0, c, theta0, E0)
+        if task == mod.RG_APEX_MAP:
+            for q in range(m.size):
+                mod.apex_map(z0[q], *(a[q] for a in walkers), dt, integ, ctrl, out[q])
+        elif task == mod.RG_FIND_GAIT:
+            mod.find_gaits(*walkers, dt, integ, ctrl, n, out)
+        elif task == mod.RG_REFINE_GAIT:
+            mod.refine_gaits(z0, *walkers, dt, integ, ctrl, out)
+        else:
+            mod.footfalls(z0, *walkers, dt, integ, ctrl, n, T_guess, F, out)
+
+    mod.rigid_ground = rigid_ground
 
 
 class _GroupedKernel:

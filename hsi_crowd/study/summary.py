@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import xarray as xr
@@ -54,6 +56,24 @@ def _finished(ds: xr.Dataset) -> xr.Dataset:
     if "done" in ds:
         return ds.isel(realization=np.flatnonzero(np.asarray(ds["done"].values, dtype=bool)))
     return ds
+
+
+#: Most threads the statistics of a summary run in.
+_MAX_THREADS = 8
+
+
+def _in_threads(fn, jobs: list) -> list:
+    """``[fn(*job) for job in jobs]``, the jobs shared among up to one thread per core.
+
+    The bootstraps' cost is NumPy's partition of the resamples, which runs without the
+    GIL, so threads share it out. Every job seeds its own generator, so the results are
+    bitwise those of one thread, whatever the thread count and the order jobs finish in.
+    """
+    workers = min(_MAX_THREADS, os.cpu_count() or 1, len(jobs))
+    if workers < 2:
+        return [fn(*job) for job in jobs]
+    with ThreadPoolExecutor(workers) as pool:
+        return list(pool.map(lambda job: fn(*job), jobs))
 
 
 def statistic_names(ds: xr.Dataset) -> list[str]:
@@ -181,7 +201,20 @@ def interaction(
     """
     ds = _as_dataset(ds)
     fin = _finished(ds)
+
+    def ratios(h, m, rng):  # one station's entry; its generator used in this order
+        entry = _stats_1d(h / m if h.size else h, quantiles, n_boot, ci, rng)
+        if h.size:
+            entry["ratio_of_means"] = _ratio_stat(h, m, lambda x: x.mean(axis=1), n_boot, ci, rng)
+            entry["ratio_of_q95"] = _ratio_stat(h, m, lambda x: np.quantile(x, 0.95, axis=1), n_boot, ci, rng)
+        else:
+            nan = {"value": math.nan, "low": math.nan, "high": math.nan}
+            entry["ratio_of_means"] = dict(nan)
+            entry["ratio_of_q95"] = dict(nan)
+        return entry
+
     out = {}
+    jobs, places = [], []  # every station's inputs, and where its entry goes
     for model in paired_models_in(fin):
         per = {}
         for name in variables:
@@ -192,28 +225,21 @@ def interaction(
             shape = (fin.sizes["realization"], len(stations))
             h_all = np.asarray(fin[name].transpose("realization", ...).values, float).reshape(shape)
             m_all = np.asarray(fin[other].transpose("realization", ...).values, float).reshape(shape)
-            stats = []
             for j, position in enumerate(stations):
                 h, m = h_all[:, j], m_all[:, j]
                 ok = np.isfinite(h) & np.isfinite(m) & (m > 0)
-                h, m = h[ok], m[ok]
                 key = _name_key(f"interaction:{model}:{name}")
                 rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key, j)))
-                entry = _stats_1d(h / m if h.size else h, quantiles, n_boot, ci, rng)
-                if h.size:
-                    entry["ratio_of_means"] = _ratio_stat(h, m, lambda x: x.mean(axis=1), n_boot, ci, rng)
-                    entry["ratio_of_q95"] = _ratio_stat(h, m, lambda x: np.quantile(x, 0.95, axis=1), n_boot, ci, rng)
-                else:
-                    nan = {"value": math.nan, "low": math.nan, "high": math.nan}
-                    entry["ratio_of_means"] = dict(nan)
-                    entry["ratio_of_q95"] = dict(nan)
-                stats.append({"station": None if position is None else float(position), **entry})
+                jobs.append((h[ok], m[ok], rng))
+                places.append((model, name, None if position is None else float(position)))
             per[name] = {
                 "units": "1",
                 "long_name": f"{fin[name].attrs.get('long_name', name)}: HSI over {model}",
-                "stats": stats,
+                "stats": [],
             }
         out[model] = per
+    for (model, name, position), entry in zip(places, _in_threads(ratios, jobs)):
+        out[model][name]["stats"].append({"station": position, **entry})
     return out
 
 
@@ -252,7 +278,8 @@ def summarize(ds, *, quantiles=(0.5, 0.9, 0.95, 0.99), n_boot: int = 1000, seed:
     if any(not 0.0 <= p <= 1.0 for p in quantiles):
         raise ValueError(f"quantiles = {quantiles!r}: probabilities must lie in [0, 1]")
     n_total = ds.sizes.get("realization", 0)
-    fin = _finished(ds)
+    # (read into memory once: the interaction ratios read the same variables again)
+    fin = _finished(ds).load()
     out = {
         "n_realizations": int(n_total),
         "n_finished": int(fin.sizes.get("realization", 0)),
@@ -262,6 +289,7 @@ def summarize(ds, *, quantiles=(0.5, 0.9, 0.95, 0.99), n_boot: int = 1000, seed:
         "seed": int(seed),
         "variables": {},
     }
+    jobs, places = [], []  # every station's sample and generator, and where its entry goes
     for name in statistic_names(fin):
         var = fin[name]
         other = [d for d in var.dims if d != "realization"]
@@ -269,20 +297,20 @@ def summarize(ds, *, quantiles=(0.5, 0.9, 0.95, 0.99), n_boot: int = 1000, seed:
         values = values.reshape(values.shape[0], -1)
         has_station = other == ["station"]
         stations = fin["station"].values if has_station else [None]
-        stats = []
         for j, position in enumerate(stations):
             x = values[:, j]
-            x = x[np.isfinite(x)]
             rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_name_key(name), j)))
-            entry = _stats_1d(x, quantiles, n_boot, ci, rng)
-            entry = {"station": None if position is None else float(position), **entry}
-            stats.append(entry)
+            jobs.append((x[np.isfinite(x)], rng))
+            places.append((name, None if position is None else float(position)))
         out["variables"][name] = {
             "units": var.attrs.get("units", ""),
             "long_name": var.attrs.get("long_name", name),
             "dims": tuple(other),
-            "stats": stats,
+            "stats": [],
         }
+    entries = _in_threads(lambda x, rng: _stats_1d(x, quantiles, n_boot, ci, rng), jobs)
+    for (name, position), entry in zip(places, entries):
+        out["variables"][name]["stats"].append({"station": position, **entry})
     out["interaction"] = interaction(fin, n_boot=n_boot, seed=seed, ci=ci)
     return out
 
