@@ -146,3 +146,26 @@ def test_summary_does_not_depend_on_the_order_of_the_variables():
     # and a variable's intervals do not change when another variable is added
     c = summarize(ds.drop_vars("w"), quantiles=QUANTILES, n_boot=200, seed=3)
     assert c["variables"]["x"] == a["variables"]["x"]
+
+
+def test_summary_is_the_same_in_one_thread_and_in_several(monkeypatch):
+    """The stations' bootstraps run in threads; each seeds its own generator, so the summary,
+    the interaction ratios included, is bitwise what one thread gives (a generator shared
+    between stations, or results put back in the order threads finish, would differ)."""
+    import json
+
+    from hsi_crowd.study import summary as S
+    from hsi_crowd.variables import PAIRED_MODEL_NAMES
+
+    ds = exp_dataset(600, n_nan=7)
+    rng = np.random.default_rng(7)
+    a = rng.exponential(1.0, size=(600, 2))
+    ds["peak_acceleration"] = (("realization", "station"), a, {"units": "m s-2", "long_name": "peak acceleration"})
+    for k, model in enumerate(PAIRED_MODEL_NAMES):
+        b = a * (1.2 + 0.1 * k) + 0.1 * rng.random((600, 2))
+        ds[f"peak_acceleration_{model}"] = (("realization", "station"), b)
+    many = S.summarize(ds, n_boot=300, seed=3)
+    monkeypatch.setattr(S, "_MAX_THREADS", 1)
+    one = S.summarize(ds, n_boot=300, seed=3)
+    assert set(many["interaction"]) == set(PAIRED_MODEL_NAMES)
+    assert json.dumps(many, sort_keys=True, default=str) == json.dumps(one, sort_keys=True, default=str)
