@@ -261,8 +261,8 @@ PF_LEAD, PF_TRAIL = 0, 1
 # bitwise what the same kernel compiled in the process computes (serial = Dask, reruns of
 # a realization). With FMA contraction or reassociation that fails for code the gait
 # search executes: rigid_ground -> apex_map -> run -> _steps is compiled into
-# rigid_ground's own library, and the copy a freshly compiling process executes is not optimised like
-# the copy written to the cache, so that gaits differed by 4e-10 m between the two
+# rigid_ground's own library, and the copy a freshly compiling process executes is not
+# optimised like the copy written to the cache, so that gaits differed by 4e-10 m between the two
 # (measured: kernels with contraction in the walker's leaf functions). The gait search
 # runs one walker on rigid ground, so code it executes is compiled without fast-math
 # (_FM_WALKER: _steps, _legs, _f_continuous, the event search); code it never executes keeps

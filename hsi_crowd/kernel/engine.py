@@ -202,10 +202,8 @@ def apex_map(z0, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverS
     height, z' and speed one step later, the step's time and length, touch-down and
     toe-off times, the status (0 ok, 10 + stumble reason, 20 without the energy to
     start) and the start speed."""
-    z, *cols = _columns(*(float(a) for a in (z0, mass, k_leg, leg_length, c_leg, theta0, energy)))
-    out = _rigid_ground(K.RG_APEX_MAP, z, cols, solver, np.zeros((1, _NAM)))
-    v = out[0].tolist()  # (Python floats: one conversion, not one numpy scalar per row)
-    return {_APEX[i]: v[i] for i in range(_NAM)}
+    one = apex_maps(*(float(a) for a in (z0, mass, k_leg, leg_length, c_leg, theta0, energy)), solver)
+    return {key: float(v[0]) for key, v in one.items()}
 
 
 def apex_maps(z0, mass, k_leg, leg_length, c_leg, theta0, energy, solver: SolverSettings) -> dict:
